@@ -1,0 +1,60 @@
+"""Named graphs: one per kind of knowledge, so each can be replaced or removed as a whole."""
+from __future__ import annotations
+
+import re
+
+from pyoxigraph import NamedNode
+
+BASE = "https://w3id.org/tidykb/"
+GRAPH_BASE = BASE + "graph/"
+
+ONTOLOGY = NamedNode(GRAPH_BASE + "ontology")
+SHAPES = NamedNode(GRAPH_BASE + "shapes")
+SEMANTIC_MAP = NamedNode(GRAPH_BASE + "semantic-map")
+PLACEMENT = NamedNode(GRAPH_BASE + "placement")
+COMMONSENSE = NamedNode(GRAPH_BASE + "commonsense")
+EPISODIC_PREFIX = GRAPH_BASE + "episodic/"
+# Writes go to a staging graph first and are moved into place in one update (see kb.store).
+STAGING_PREFIX = GRAPH_BASE + "staging/"
+
+# Short names accepted wherever a graph is named on the command line.
+ALIASES: dict[str, NamedNode] = {
+    "ontology": ONTOLOGY,
+    "shapes": SHAPES,
+    "semantic-map": SEMANTIC_MAP,
+    "placement": PLACEMENT,
+    "commonsense": COMMONSENSE,
+}
+
+_SAFE = re.compile(r"[^A-Za-z0-9._-]+")
+
+
+def episodic(log_id: str) -> NamedNode:
+    """The graph that holds one ingested log's episodic memory."""
+    return NamedNode(EPISODIC_PREFIX + _SAFE.sub("_", log_id))
+
+
+def is_episodic(graph: NamedNode) -> bool:
+    return graph.value.startswith(EPISODIC_PREFIX)
+
+
+def resolve(name: str) -> NamedNode:
+    """A graph from a short alias (``ontology``), ``episodic/<log>`` or a full IRI."""
+    if name in ALIASES:
+        return ALIASES[name]
+    if name.startswith("episodic/"):
+        return episodic(name.removeprefix("episodic/"))
+    if ":" in name:
+        return NamedNode(name)
+    from kb.errors import UsageError
+
+    raise UsageError(f"unknown graph {name!r}; use one of {', '.join(ALIASES)}, episodic/<log> or a full IRI")
+
+
+def short_name(graph: NamedNode) -> str:
+    for alias, node in ALIASES.items():
+        if node == graph:
+            return alias
+    if is_episodic(graph):
+        return "episodic/" + graph.value.removeprefix(EPISODIC_PREFIX)
+    return graph.value

@@ -10,6 +10,8 @@ PYTHON=${PYTHON:-python3}
 need=()
 command -v java >/dev/null 2>&1 || need+=(default-jre-headless)
 command -v dot >/dev/null 2>&1 || need+=(graphviz)
+# WordNet's noun hierarchy: lexical knowledge for resolving free-text object names.
+[ -f /usr/share/wordnet/data.noun ] || need+=(wordnet-base)
 ldconfig -p 2>/dev/null | grep -q 'libEGL.so.1' || need+=(libegl1)
 ldconfig -p 2>/dev/null | grep -q 'libEGL_mesa' || need+=(libegl-mesa0 libgl1-mesa-dri)
 if [ ${#need[@]} -gt 0 ]; then

@@ -1,0 +1,109 @@
+"""Place unseen objects the way this household does (TidyBot-style scenarios).
+
+Input: the receptacles by name, a few seen placements (this home's examples), and the unseen objects.
+Output: a receptacle per unseen object with the scores that chose it.
+
+The score of receptacle r for object u combines
+
+- local evidence: how similar u is to the objects this home put in r (best match, plus a smaller
+  share for the mean, so one stray example does not own a receptacle);
+- commonsense: the Housekeep strength of u's nearest Housekeep objects on r's furniture class,
+  and how well u's name fits r's name ("pineapple" -> "fruit bowl");
+
+weighted by how strong the local evidence is: when u is close to some seen example, the local term
+dominates; when nothing seen resembles u, commonsense fills in.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+from reasoner import lexicon
+
+# Fixed by hand from what the terms mean, not fitted per scenario (the scenarios are a dev split).
+LOCAL_MEAN_SHARE = 0.25  # weight of the mean similarity beside the max, within a receptacle
+COMMONSENSE_WEIGHT = 0.15  # Housekeep prior, at full strength when no local evidence resembles u
+NAME_FIT_WEIGHT = 0.15  # object name vs receptacle name
+
+
+@dataclass(frozen=True)
+class Placement:
+    obj: str
+    receptacle: str
+    score: float
+    scores: dict[str, float] = field(default_factory=dict)  # every receptacle's score, for explanations
+    nearest_example: str | None = None
+
+
+def _local_scores(unseen: Sequence[str], receptacles: Sequence[str], seen: Sequence[tuple[str, str]]) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """(score matrix unseen x receptacles, best similarity per unseen, nearest seen example per unseen)."""
+    local = np.zeros((len(unseen), len(receptacles)))
+    if not seen:
+        return local, np.zeros(len(unseen)), [""] * len(unseen)
+    sim = lexicon.similarity(list(unseen), [o for o, _ in seen])
+    for col, r in enumerate(receptacles):
+        idx = [i for i, (_, rr) in enumerate(seen) if rr == r]
+        if idx:
+            block = sim[:, idx]
+            local[:, col] = (1 - LOCAL_MEAN_SHARE) * block.max(axis=1) + LOCAL_MEAN_SHARE * block.mean(axis=1)
+        else:
+            local[:, col] = np.nan  # no example: only commonsense can speak for it
+    nearest = [seen[int(j)][0] for j in sim.argmax(axis=1)]
+    return local, sim.max(axis=1), nearest
+
+
+def commonsense_scores(unseen: Sequence[str], receptacles: Sequence[str]) -> np.ndarray:
+    """Commonsense alone: Housekeep prior on the receptacle's class plus the name fit."""
+    classes = [lexicon.receptacle_class(r) for r in receptacles]
+    prior = lexicon.commonsense_prior(list(unseen), classes)
+    fit = lexicon.similarity(list(unseen), list(receptacles))
+    return COMMONSENSE_WEIGHT * prior + NAME_FIT_WEIGHT * fit
+
+
+def resolve(
+    receptacles: Sequence[str],
+    seen_placements: Sequence[tuple[str, str]],
+    unseen_objects: Sequence[str],
+) -> list[Placement]:
+    """Choose a receptacle for each unseen object from local examples and commonsense."""
+    receptacles = list(receptacles)
+    seen = [(o, r) for o, r in seen_placements if r in receptacles]
+    if not unseen_objects:
+        return []
+    local, best_sim, nearest = _local_scores(unseen_objects, receptacles, seen)
+    common = commonsense_scores(unseen_objects, receptacles)
+    # Evidence strength in [0, 1]: cosine 0.3 is "unrelated" for MiniLM names, 0.8 "same kind".
+    evidence = np.clip((best_sim - 0.3) / 0.5, 0.0, 1.0)[:, None]
+    total = np.nan_to_num(local, nan=0.0) + (1.0 - evidence) * common
+    out = []
+    for row, obj in enumerate(unseen_objects):
+        col = int(np.argmax(total[row]))
+        out.append(
+            Placement(
+                obj=obj,
+                receptacle=receptacles[col],
+                score=float(total[row, col]),
+                scores={r: float(total[row, c]) for c, r in enumerate(receptacles)},
+                nearest_example=nearest[row] or None,
+            )
+        )
+    return out
+
+
+def resolve_commonsense_only(receptacles: Sequence[str], unseen_objects: Sequence[str]) -> list[str]:
+    """Baseline: ignore this home's examples."""
+    if not unseen_objects:
+        return []
+    s = commonsense_scores(unseen_objects, receptacles)
+    return [receptacles[int(i)] for i in s.argmax(axis=1)]
+
+
+def resolve_nearest_example(seen_placements: Sequence[tuple[str, str]], unseen_objects: Sequence[str], receptacles: Sequence[str]) -> list[str]:
+    """Baseline: copy the receptacle of the most similar seen object (phrase embeddings only)."""
+    if not seen_placements:
+        return resolve_commonsense_only(receptacles, unseen_objects)
+    names = [lexicon.normalise(o) for o, _ in seen_placements]
+    sim = lexicon.embed([lexicon.normalise(u) for u in unseen_objects]) @ lexicon.embed(names).T
+    return [seen_placements[int(j)][1] for j in sim.argmax(axis=1)]

@@ -1,0 +1,1 @@
+"""Turning plans into something a robot runs: state machines with recovery."""

@@ -1,0 +1,90 @@
+"""Put the packaged ontology and SHACL shapes into a store: ``ensure_ontology(store)``.
+
+The files ship inside the ``ontologies`` package and are read through ``importlib.resources``, so this
+works from an installed wheel as well as from a checkout. Each graph carries one extra triple,
+``<graph> tidy:contentSha256 "<hex>"``, naming the file it was loaded from; a graph is rewritten only
+when that hash or the graph's size differs from the packaged file (missing, stale or edited in place).
+"""
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from functools import lru_cache
+from importlib import resources
+
+from pyoxigraph import Literal, NamedNode, RdfFormat, Triple, parse
+
+from kb import graphs
+from kb.store import Store
+from kb.vocab import tidy
+
+ONTOLOGY_FILE = "tidy.ttl"
+SHAPES_FILE = "shapes.ttl"
+COMMONSENSE_FILE = "commonsense.ttl"
+
+
+@dataclass(frozen=True)
+class PackagedGraph:
+    """One packaged RDF file, parsed, with the hash triple that marks it in the store."""
+
+    graph: NamedNode
+    filename: str
+    sha256: str
+    triples: tuple[Triple, ...]
+
+    @property
+    def marker(self) -> Triple:
+        return Triple(self.graph, tidy.contentSha256, Literal(self.sha256))
+
+    def with_marker(self) -> list[Triple]:
+        return [*self.triples, self.marker]
+
+
+def resource_bytes(filename: str) -> bytes:
+    """The bytes of a file of the ``ontologies`` package (``tidy.ttl``, ``shapes.ttl``...)."""
+    return resources.files("ontologies").joinpath(filename).read_bytes()
+
+
+@lru_cache(maxsize=None)
+def packaged(filename: str, graph: NamedNode) -> PackagedGraph:
+    data = resource_bytes(filename)
+    base = "https://w3id.org/tidykb/ontology/" + filename
+    triples = tuple(q.triple for q in parse(data, format=RdfFormat.TURTLE, base_iri=base))
+    return PackagedGraph(graph, filename, hashlib.sha256(data).hexdigest(), triples)
+
+
+def ontology() -> PackagedGraph:
+    return packaged(ONTOLOGY_FILE, graphs.ONTOLOGY)
+
+
+def shapes() -> PackagedGraph:
+    return packaged(SHAPES_FILE, graphs.SHAPES)
+
+
+def is_current(store: Store, item: PackagedGraph) -> bool:
+    """True when the store's graph holds exactly this file's triples plus its hash marker."""
+    count, marked = 0, False
+    marker = item.marker
+    for quad in store.quads(item.graph):
+        count += 1
+        if quad.subject == marker.subject and quad.predicate == marker.predicate:
+            marked = marked or quad.object == marker.object
+    return marked and count == len(item.triples) + 1
+
+
+def ensure_ontology(store: Store) -> dict[NamedNode, bool]:
+    """Load tidy.ttl into ``graphs.ONTOLOGY`` and shapes.ttl into ``graphs.SHAPES`` where missing or changed.
+
+    Idempotent; returns, per graph, whether it was (re)written. Each write is atomic (``replace_graph``).
+    """
+    written: dict[NamedNode, bool] = {}
+    for item in (ontology(), shapes()):
+        stale = not is_current(store, item)
+        if stale:
+            store.replace_graph(item.graph, item.with_marker())
+        written[item.graph] = stale
+    return written
+
+
+__all__ = ["ensure_ontology", "is_current", "ontology", "shapes", "packaged", "resource_bytes", "PackagedGraph",
+           "ONTOLOGY_FILE", "SHAPES_FILE", "COMMONSENSE_FILE"]

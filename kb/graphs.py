@@ -14,6 +14,8 @@ SEMANTIC_MAP = NamedNode(GRAPH_BASE + "semantic-map")
 PLACEMENT = NamedNode(GRAPH_BASE + "placement")
 COMMONSENSE = NamedNode(GRAPH_BASE + "commonsense")
 EPISODIC_PREFIX = GRAPH_BASE + "episodic/"
+# `tidykb load data.ttl` with no --graph: the triples go to a graph named after the file.
+FILE_PREFIX = GRAPH_BASE + "file/"
 # Writes go to a staging graph first and are moved into place in one update (see kb.store).
 STAGING_PREFIX = GRAPH_BASE + "staging/"
 
@@ -34,6 +36,13 @@ def episodic(log_id: str) -> NamedNode:
     return NamedNode(EPISODIC_PREFIX + _SAFE.sub("_", log_id))
 
 
+def for_file(path: str) -> NamedNode:
+    """The graph that ``tidykb load PATH`` uses when no graph is named: the file's name, less extension."""
+    name = re.sub(r"\.(gz|bz2|xz)$", "", path.replace("\\", "/").rsplit("/", 1)[-1])
+    stem = name.rsplit(".", 1)[0] if "." in name.lstrip(".") else name
+    return NamedNode(FILE_PREFIX + (_SAFE.sub("_", stem) or "unnamed"))
+
+
 def is_episodic(graph: NamedNode) -> bool:
     return graph.value.startswith(EPISODIC_PREFIX)
 
@@ -44,11 +53,17 @@ def resolve(name: str) -> NamedNode:
         return ALIASES[name]
     if name.startswith("episodic/"):
         return episodic(name.removeprefix("episodic/"))
-    if ":" in name:
-        return NamedNode(name)
+    if name.startswith("file/"):
+        return NamedNode(FILE_PREFIX + _SAFE.sub("_", name.removeprefix("file/")))
     from kb.errors import UsageError
 
-    raise UsageError(f"unknown graph {name!r}; use one of {', '.join(ALIASES)}, episodic/<log> or a full IRI")
+    if ":" in name:
+        try:
+            return NamedNode(name.removeprefix("<").removesuffix(">"))
+        except ValueError as err:
+            raise UsageError(f"graph {name!r} is not a valid IRI: {err}") from None
+    raise UsageError(f"unknown graph {name!r}; use one of {', '.join(ALIASES)}, episodic/<log>, file/<name> "
+                     "or a full IRI")
 
 
 def short_name(graph: NamedNode) -> str:
@@ -57,4 +72,6 @@ def short_name(graph: NamedNode) -> str:
             return alias
     if is_episodic(graph):
         return "episodic/" + graph.value.removeprefix(EPISODIC_PREFIX)
+    if graph.value.startswith(FILE_PREFIX):
+        return "file/" + graph.value.removeprefix(FILE_PREFIX)
     return graph.value

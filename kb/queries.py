@@ -7,8 +7,11 @@ A query file declares its parameters in header comments::
     # @param since datetime = 1970-01-01T00:00:00Z: ignore detections before this time
 
 Parameters are SPARQL variables of the query. Binding never formats user text into the query: each value
-becomes an RDF term (escaped by pyoxigraph's serializer) in a ``VALUES`` block placed at the start of the
-query's WHERE group, the same mechanism for every backend, so all of them behave identically.
+becomes an RDF term (escaped by pyoxigraph's serializer) in a ``VALUES`` block placed at the start of
+every WHERE group of the query (subqueries and each operation of an update included), the same mechanism
+for every backend, so all of them behave identically. A default is written up to ``: `` (a colon and a
+space), so ``= tidy:Bottle`` and ``= 1970-01-01T00:00:00Z`` need no quoting; ``= ""`` (or ``=`` with nothing
+after it) makes the parameter optional and leaves its variable unbound when it is not given.
 """
 from __future__ import annotations
 
@@ -25,8 +28,10 @@ from kb.errors import UsageError
 from kb.store import PREFIXES, QueryResult, SelectResult, Store
 
 _XSD = "http://www.w3.org/2001/XMLSchema#"
+# The default runs up to the first ": " (or a final ":"), so IRIs and times with colons need no quotes.
 _PARAM = re.compile(r"^#\s*@param\s+(?P<name>[A-Za-z_]\w*)\s+(?P<type>\w+)"
-                    r"(?:\s*=\s*(?P<default>[^:]*?))?\s*(?::\s*(?P<doc>.*))?$")
+                    r"(?:\s*=\s*(?P<default>.*?))?\s*(?::(?:\s+(?P<doc>.*))?)?$")
+_HEADER_PARAM = re.compile(r"^#\s*@param\b")
 TYPES = ("iri", "string", "int", "float", "bool", "datetime", "date")
 
 
@@ -62,7 +67,11 @@ def _convert(kind: str, value: Any) -> NamedNode | Literal:
             raise ValueError("not an integer")
         return Literal(str(int(value)), datatype=NamedNode(_XSD + "integer"))
     if kind == "float":
-        return Literal(repr(float(value)), datatype=NamedNode(_XSD + "double"))
+        number = float(value)
+        # xsd:double spells the special values NaN, INF and -INF (Python: nan, inf, -inf).
+        text = "NaN" if number != number else "INF" if number == float("inf") else \
+            "-INF" if number == float("-inf") else repr(number)
+        return Literal(text, datatype=NamedNode(_XSD + "double"))
     if kind == "bool":
         text = str(value).lower()
         if text not in ("true", "false", "1", "0"):
@@ -88,9 +97,15 @@ def expand_iri(text: str) -> str:
     prefix, sep, local = text.partition(":")
     if sep and prefix in PREFIXES and not local.startswith("//"):
         return PREFIXES[prefix] + local
-    if sep and re.match(r"^[A-Za-z][A-Za-z0-9+.-]*$", prefix):
+    # A full IRI needs "://" or a scheme without authority that people use for ids; anything else with a
+    # colon is most likely a mistyped prefix (tdy:Cup), which must fail rather than become a new IRI.
+    if sep and re.match(r"^[A-Za-z][A-Za-z0-9+.-]*$", prefix) and (
+            local.startswith("//") or prefix.lower() in _SCHEMES_WITHOUT_AUTHORITY):
         return text
     raise ValueError(f"not an IRI or known prefixed name (prefixes: {', '.join(sorted(PREFIXES))})")
+
+
+_SCHEMES_WITHOUT_AUTHORITY = {"urn", "tag", "mailto", "file", "data", "did", "uuid"}
 
 
 @dataclass(frozen=True)
@@ -103,16 +118,20 @@ class NamedQuery:
 
     @property
     def is_update(self) -> bool:
-        return bool(re.search(r"\b(INSERT|DELETE|DROP|CLEAR|LOAD|CREATE|MOVE|COPY|ADD)\b",
-                              _strip_comments_and_strings(self.text), re.IGNORECASE)) and not re.search(
-            r"^\s*(SELECT|ASK|CONSTRUCT|DESCRIBE)\b", _body_after_prologue(self.text), re.IGNORECASE)
+        """Whether this is a SPARQL update (anything but SELECT, ASK, CONSTRUCT or DESCRIBE)."""
+        return query_form(self.text) not in ("SELECT", "ASK", "CONSTRUCT", "DESCRIBE")
+
+    @property
+    def form(self) -> str:
+        """The query form (SELECT, ASK, CONSTRUCT, DESCRIBE) or the first update operation (INSERT...)."""
+        return query_form(self.text)
 
     def bind(self, **params: Any) -> str:
         """The query text with parameters bound (defaults filled in); unknown or missing ones are errors."""
         unknown = sorted(set(params) - set(self.parameters))
         if unknown:
-            known = ", ".join(self.parameters) or "none"
-            raise UsageError(f"query {self.name}: unknown parameter {unknown[0]!r} (parameters: {known})")
+            raise UsageError(f"query {self.name}: unknown parameter {unknown[0]!r} "
+                             f"(parameters: {self.describe_parameters()})")
         terms: dict[str, NamedNode | Literal] = {}
         for p in self.parameters.values():
             if params.get(p.name) is not None:
@@ -121,8 +140,19 @@ class NamedQuery:
                 if p.default != "":
                     terms[p.name] = p.to_term(p.default, self.name)
             else:
-                raise UsageError(f"query {self.name}: missing parameter {p.name!r} ({p.type}: {p.doc})")
+                raise UsageError(f"query {self.name}: missing parameter {p.name!r} "
+                                 f"(parameters: {self.describe_parameters()})")
         return inject_values(self.text, terms)
+
+    def describe_parameters(self) -> str:
+        """One line: each parameter with its type, and its default when it has one."""
+        if not self.parameters:
+            return "none"
+        parts = []
+        for p in self.parameters.values():
+            extra = "" if p.default is None else (", optional" if p.default == "" else f", default {p.default}")
+            parts.append(f"{p.name} ({p.type}{extra})")
+        return ", ".join(parts)
 
     def run(self, store: Store, **params: Any) -> QueryResult:
         sparql = self.bind(**params)
@@ -148,12 +178,17 @@ def parse_query_file(text: str, name: str, source: str = "") -> NamedQuery:
                 break
             continue
         m = _PARAM.match(stripped)
+        if m is None and _HEADER_PARAM.match(stripped):
+            raise UsageError(f"{source or name}: malformed parameter line {stripped!r} "
+                             "(write: # @param NAME TYPE [= DEFAULT]: doc)")
         if m:
             kind = m["type"].lower()
             if kind not in TYPES:
                 raise UsageError(f"{source or name}: parameter {m['name']} has unknown type {kind} "
                                  f"(types: {', '.join(TYPES)})")
             default = m["default"].strip() if m["default"] is not None else None
+            if default is not None and len(default) >= 2 and default[0] == default[-1] and default[0] in "\"'":
+                default = default[1:-1]
             params[m["name"]] = Parameter(m["name"], kind, default, (m["doc"] or "").strip())
         elif not stripped.startswith("#!"):
             description.append(stripped.lstrip("#").strip())
@@ -188,10 +223,14 @@ def select(store: Store, name: str, **params: Any) -> SelectResult:
 
 
 # -- VALUES injection -------------------------------------------------------------------------------------
+# Just enough of a SPARQL lexer to find keywords and braces outside comments, strings and IRIs. Variables
+# (?where) and prefixed names (ex:where) are tokens of their own, so they are never taken for keywords.
 _TOKEN = re.compile(
     r'(?P<comment>#[^\n]*)|(?P<string>"""(?:[^"\\]|\\.|"(?!""))*"""|\'\'\'(?:[^\'\\]|\\.|\'(?!\'\'))*\'\'\''
     r'|"(?:[^"\\\n]|\\.)*"|\'(?:[^\'\\\n]|\\.)*\')|(?P<iri><[^<>"{}|^`\\\s]*>)|(?P<open>\{)|(?P<close>\})'
-    r'|(?P<word>[A-Za-z_][\w-]*)', re.DOTALL)
+    r'|(?P<var>[?$]\w+)|(?P<pname>(?:[A-Za-z_][\w.-]*)?:[\w.%:-]*)|(?P<word>[A-Za-z_][\w-]*)', re.DOTALL)
+
+_QUERY_FORMS = ("SELECT", "ASK", "CONSTRUCT", "DESCRIBE")
 
 
 def _tokens(text: str):
@@ -199,39 +238,84 @@ def _tokens(text: str):
         yield m.lastgroup, m
 
 
-def _strip_comments_and_strings(text: str) -> str:
-    return "".join(" " if kind in ("comment", "string", "iri") else m.group(0)
-                   for kind, m in _tokens(text))
-
-
-def _body_after_prologue(text: str) -> str:
-    body = re.sub(r"#[^\n]*", "", text)
-    return re.sub(r"^\s*((PREFIX\s+\S*\s*<[^>]*>|BASE\s*<[^>]*>)\s*)*", "", body, flags=re.IGNORECASE)
+def query_form(text: str) -> str:
+    """The first keyword after the prologue (PREFIX / BASE): SELECT, ASK, ..., or INSERT, DELETE, ..."""
+    for kind, m in _tokens(text):
+        if kind == "word" and m.group(0).upper() not in ("PREFIX", "BASE"):
+            return m.group(0).upper()
+    return ""
 
 
 def inject_values(text: str, terms: dict[str, NamedNode | Literal]) -> str:
-    """Insert ``VALUES (?a ?b) { (t1 t2) }`` right after the opening brace of the top-level WHERE group."""
+    """Bind ``terms`` with ``VALUES (?a ?b) { (t1 t2) }`` at the start of every WHERE group.
+
+    Every WHERE group means: the query's, each subquery's and each update operation's, so a parameter has
+    its value wherever its variable appears. A group whose body is a subquery is left alone (VALUES may not
+    precede SELECT there; the subquery's own group gets it). The shorthand forms ``CONSTRUCT WHERE {P}``
+    and ``DELETE WHERE {P}`` only allow a template, so they are written out as ``... {P} WHERE {VALUES P}``.
+    """
     if not terms:
         return text
-    depth, where_seen, first_open = 0, False, None
-    position = None
-    for kind, m in _tokens(text):
-        if kind == "word" and depth == 0 and m.group(0).upper() == "WHERE":
-            where_seen = True
-        elif kind == "open":
-            if depth == 0:
-                if where_seen:
-                    position = m.end()
-                    break
-                if first_open is None:
-                    first_open = m.end()
-            depth += 1
-        elif kind == "close":
-            depth -= 1
-    if position is None:
-        position = first_open
-    if position is None:
-        raise UsageError("cannot bind parameters: the query has no WHERE group")
     names = " ".join(f"?{n}" for n in terms)
     values = " ".join(str(t) for t in terms.values())
-    return f"{text[:position]} VALUES ({names}) {{ ({values}) }} {text[position:]}"
+    block = f" VALUES ({names}) {{ ({values}) }} "
+
+    tokens = [(kind, m) for kind, m in _tokens(text) if kind != "comment"]
+    closing: dict[int, int] = {}  # index of an opening brace token -> index of its closing brace token
+    stack: list[int] = []
+    for i, (kind, _) in enumerate(tokens):
+        if kind == "open":
+            stack.append(i)
+        elif kind == "close":
+            if not stack:
+                raise UsageError("cannot bind parameters: unbalanced braces in the query")
+            closing[stack.pop()] = i
+    if stack:
+        raise UsageError("cannot bind parameters: unbalanced braces in the query")
+
+    edits: list[tuple[int, int, str]] = []  # (start, end, replacement) on the original text
+    pending, shorthand, previous_word = False, False, ""
+    for i, (kind, m) in enumerate(tokens):
+        if kind == "word":
+            word = m.group(0).upper()
+            if word == "WHERE":
+                pending, shorthand = True, previous_word in ("CONSTRUCT", "DELETE")
+            elif word in ("SELECT", "ASK", "DESCRIBE"):
+                pending, shorthand = True, False  # WHERE is optional before their group
+            elif word in ("VALUES", "EXISTS"):
+                pending = False  # their braces hold data or a filter, not the query's group
+            previous_word = word
+            continue
+        previous_word = ""
+        if kind != "open" or not pending:
+            continue
+        pending = False
+        nxt = tokens[i + 1] if i + 1 < len(tokens) else None
+        if nxt is not None and nxt[0] == "word" and nxt[1].group(0).upper() == "SELECT":
+            continue
+        if shorthand:
+            close = tokens[closing[i]][1]
+            group = text[m.start():close.end()]
+            where = _where_before(text, m.start())
+            edits.append((where, close.end(), f"{group} WHERE {{{block}{text[m.end():close.start()]}}}"))
+        else:
+            edits.append((m.end(), m.end(), block))
+    if not edits:
+        raise UsageError("cannot bind parameters: the query has no WHERE group")
+    out, last = [], 0
+    for start, end, replacement in edits:
+        if start < last:  # a shorthand group already rewritten as a whole
+            continue
+        out += [text[last:start], replacement]
+        last = end
+    out.append(text[last:])
+    return "".join(out)
+
+
+def _where_before(text: str, position: int) -> int:
+    """Start of the WHERE keyword that precedes the brace at ``position``."""
+    found = None
+    for m in re.finditer(r"(?i)\bWHERE\b", text[:position]):
+        found = m.start()
+    assert found is not None
+    return found

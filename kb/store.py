@@ -5,9 +5,11 @@ Locations:
   * ``memory:``           -> in-memory Oxigraph (tests, notebooks)
   * ``http(s)://...``     -> a remote SPARQL 1.1 endpoint (query, update, graph store protocol)
 
-Every write goes through :meth:`Store.replace_graph` or :meth:`Store.add_to_graph`. Both stage the new
-triples in a private graph and publish them with a single SPARQL update (``MOVE`` / ``ADD``), which every
-backend executes as one transaction: a write that fails leaves the store exactly as it was.
+Every write goes through :meth:`Store.replace_graph`, :meth:`Store.add_to_graph` or
+:meth:`Store.load_quads`. They stage the new triples in private graphs and publish them with a single
+SPARQL update (``DROP`` / ``ADD``), which every backend executes as one transaction: a write that fails
+leaves the store exactly as it was. Staging graphs are hidden from ``graphs``, ``count``, ``quads`` and
+``dump``; a concurrent reader running its own ``GRAPH ?g`` query may glimpse one while a write is under way.
 """
 from __future__ import annotations
 
@@ -89,17 +91,25 @@ def to_python(term: Term | None) -> object:
 
 
 def parse_rdf(data: bytes, fmt: RdfFormat, *, source: str = "<input>",
-              graph: NamedNode | None = None, base_iri: str | None = None) -> list[Quad]:
+              graph: NamedNode | None = None, base_iri: str | None = None,
+              default_graph: NamedNode | None = None) -> list[Quad]:
     """Parse RDF fully in memory, so a syntax error is found before anything is written.
 
-    Triples land in ``graph``; quads keep their own graph unless ``graph`` is given.
+    ``graph`` puts every triple in that graph (quads of a dataset format included). ``default_graph``
+    only retargets the triples that the data leaves in the default graph, so a TriG or N-Quads file keeps
+    its own graphs. Blank nodes get fresh identifiers, so two loads never merge their blank nodes.
     """
     try:
-        quads = list(parse(data, format=fmt, base_iri=base_iri or _file_iri(source)))
+        quads = list(parse(data, format=fmt, base_iri=base_iri or _file_iri(source), rename_blank_nodes=True))
     except SyntaxError as err:
         raise InputError(_syntax_message(err), source=source, line=err.lineno, column=err.offset) from None
+    except ValueError as err:  # e.g. an invalid IRI that the parser reports as a value error
+        raise InputError(str(err).splitlines()[0], source=source) from None
     if graph is not None:
         quads = [Quad(q.subject, q.predicate, q.object, graph) for q in quads]
+    elif default_graph is not None:
+        quads = [q if isinstance(q.graph_name, NamedNode) else Quad(q.subject, q.predicate, q.object, default_graph)
+                 for q in quads]
     return quads
 
 
@@ -111,32 +121,49 @@ def _file_iri(source: str) -> str | None:
 
 def _syntax_message(err: SyntaxError) -> str:
     msg = str(err.msg if err.msg else err)
-    # pyoxigraph prefixes "Parser error at line L column C: "; the location is reported separately.
-    if msg.startswith("Parser error at line") and ": " in msg:
+    # pyoxigraph prefixes "Parser error at line L column C: " (or "between line ... and line ...: ");
+    # the location is reported separately, as FILE:LINE:COL.
+    if msg.startswith("Parser error ") and ": " in msg:
         msg = msg.split(": ", 1)[1]
     return msg.splitlines()[0] if msg else "syntax error"
 
 
+# Our own table rather than RdfFormat.from_extension, which also takes .txt for N-Triples.
+_FORMAT_NAMES = {
+    "ttl": RdfFormat.TURTLE, "turtle": RdfFormat.TURTLE,
+    "trig": RdfFormat.TRIG,
+    "nt": RdfFormat.N_TRIPLES, "ntriples": RdfFormat.N_TRIPLES, "n-triples": RdfFormat.N_TRIPLES,
+    "nq": RdfFormat.N_QUADS, "nquads": RdfFormat.N_QUADS, "n-quads": RdfFormat.N_QUADS,
+    "jsonld": RdfFormat.JSON_LD, "json-ld": RdfFormat.JSON_LD, "json": RdfFormat.JSON_LD,
+    "rdf": RdfFormat.RDF_XML, "rdfxml": RdfFormat.RDF_XML, "rdf/xml": RdfFormat.RDF_XML, "xml": RdfFormat.RDF_XML,
+    "owl": RdfFormat.RDF_XML,  # OWL files in the wild are RDF/XML unless they say otherwise
+    "n3": RdfFormat.N3,
+}
+
+
 def format_from_path(path: str, explicit: str | None = None) -> RdfFormat:
-    """The RDF format named by ``explicit`` (an extension or media type) or by the file's extension."""
-    token = explicit or Path(path).suffix.lstrip(".")
-    if path.endswith(".gz") and not explicit:
+    """The RDF format named by ``explicit`` (a name, an extension or a media type) or by the file's extension."""
+    if path.endswith((".gz", ".bz2", ".xz", ".zst")) and not explicit:
         raise UsageError(f"{path}: compressed files are not supported; decompress first")
-    fmt = RdfFormat.from_extension(token) or RdfFormat.from_media_type(token)
+    token = (explicit or Path(path).suffix.lstrip(".")).strip().lower()
+    fmt = _FORMAT_NAMES.get(token) or (RdfFormat.from_media_type(token) if "/" in token else None)
     if fmt is None:
-        aliases = {"turtle": "ttl", "ntriples": "nt", "nquads": "nq", "jsonld": "jsonld", "json-ld": "jsonld",
-                   "rdfxml": "rdf", "xml": "rdf", "rdf/xml": "rdf"}
-        fmt = RdfFormat.from_extension(aliases.get(token.lower(), token.lower()))
-    if fmt is None:
-        raise UsageError(f"{path}: cannot tell the RDF format from {token!r}; use --format "
+        what = f"format {explicit!r}" if explicit else f"the extension {Path(path).suffix!r}" \
+            if Path(path).suffix else "a file without an extension"
+        raise UsageError(f"{path}: cannot tell the RDF format from {what}; use --format "
                          "(ttl, trig, nt, nq, jsonld, rdf)")
     return fmt
 
 
 class Store(ABC):
-    """A quad store with SPARQL 1.1. Subclasses implement the four primitives marked abstract."""
+    """A quad store with SPARQL 1.1. Subclasses implement the four primitives marked abstract.
+
+    Only named graphs hold data: triples always belong to a graph (see :mod:`kb.graphs`).
+    """
 
     location: str
+    #: A short name for the kind of backend: ``oxigraph`` (on disk), ``memory`` or ``sparql-endpoint``.
+    backend: str = "unknown"
 
     # -- primitives --------------------------------------------------------------------------------------
     @abstractmethod
@@ -155,6 +182,12 @@ class Store(ABC):
     def _stage(self, staging: NamedNode, triples: list[Triple]) -> None:
         """Write triples into a fresh staging graph (invisible to users until published)."""
 
+    def _stage_many(self, staged: dict[NamedNode, list[Triple]]) -> None:
+        """Write several staging graphs. A backend overrides this when one request must carry them all,
+        e.g. so that a blank node shared by two graphs stays one node on a remote endpoint."""
+        for staging, triples in staged.items():
+            self._stage(staging, triples)
+
     def close(self) -> None:  # noqa: B027 - optional for backends holding no resources
         """Release the store (a lock on disk, a connection)."""
 
@@ -166,73 +199,89 @@ class Store(ABC):
                 if isinstance(g, NamedNode) and not g.value.startswith(graphs.STAGING_PREFIX)]
 
     def count(self, graph: NamedNode | None = None) -> int:
-        pattern = f"GRAPH {graph} {{ ?s ?p ?o }}" if graph is not None else "GRAPH ?g { ?s ?p ?o }"
+        """Triples in ``graph``, or in every named graph together (staging graphs excluded)."""
+        if graph is not None:
+            pattern = f"GRAPH {graph} {{ ?s ?p ?o }}"
+        else:
+            pattern = (f'GRAPH ?g {{ ?s ?p ?o }} FILTER(!STRSTARTS(STR(?g), "{graphs.STAGING_PREFIX}"))')
         result = self.query(f"SELECT (COUNT(*) AS ?n) WHERE {{ {pattern} }}")
         assert isinstance(result, SelectResult)
         return int(to_python(result.rows[0]["n"]))  # type: ignore[arg-type]
 
     def replace_graph(self, graph: NamedNode, triples: Iterable[Triple | Quad]) -> int:
-        """Atomically make ``graph`` hold exactly ``triples``. Returns the number written."""
-        return self._publish(graph, triples, "MOVE SILENT GRAPH {staging} TO GRAPH {graph}")
+        """Atomically make ``graph`` hold exactly ``triples`` (none: the graph is emptied).
+
+        Returns the number of triples given (duplicates included)."""
+        return self._publish_many({self._target(graph): _triples(triples)}, replace=True)[graph]
 
     def add_to_graph(self, graph: NamedNode, triples: Iterable[Triple | Quad]) -> int:
-        """Atomically add ``triples`` to ``graph``."""
-        return self._publish(graph, triples, "ADD SILENT GRAPH {staging} TO GRAPH {graph} ; "
-                                             "DROP SILENT GRAPH {staging}")
+        """Atomically add ``triples`` to ``graph``. Returns the number of triples given."""
+        return self._publish_many({self._target(graph): _triples(triples)}, replace=False)[graph]
 
     def drop_graph(self, graph: NamedNode) -> None:
-        self.update(f"DROP SILENT GRAPH {graph}")
+        """Remove ``graph`` and all its triples; a graph that does not exist is not an error."""
+        self.update(f"DROP SILENT GRAPH {self._target(graph)}")
 
     def load_quads(self, quads: Iterable[Quad], *, replace: bool = False) -> dict[NamedNode, int]:
-        """Write parsed quads, grouped by graph. Each graph is published atomically."""
+        """Write parsed quads, grouped by graph, all graphs in one atomic update: all land or none.
+
+        ``replace`` makes each graph named in ``quads`` hold exactly its quads; other graphs are untouched.
+        """
         by_graph: dict[NamedNode, list[Triple]] = {}
         for q in quads:
             if not isinstance(q.graph_name, NamedNode):
                 raise UsageError("data for the default graph needs a target graph (--graph)")
-            by_graph.setdefault(q.graph_name, []).append(q.triple)
-        if len(by_graph) > 1:
-            # Several graphs must still land together: stage all, then publish in one update.
-            return self._publish_many(by_graph, replace)
-        for graph, triples in by_graph.items():
-            (self.replace_graph if replace else self.add_to_graph)(graph, triples)
-        return {g: len(t) for g, t in by_graph.items()}
+            by_graph.setdefault(self._target(q.graph_name), []).append(q.triple)
+        if not by_graph:
+            return {}
+        return self._publish_many(by_graph, replace)
 
     def load(self, data: bytes, fmt: RdfFormat, *, graph: NamedNode | None = None, replace: bool = False,
-             source: str = "<input>") -> dict[NamedNode, int]:
-        """Parse and write RDF. A syntax error raises :class:`InputError` and writes nothing."""
-        return self.load_quads(parse_rdf(data, fmt, source=source, graph=graph), replace=replace)
+             source: str = "<input>", default_graph: NamedNode | None = None) -> dict[NamedNode, int]:
+        """Parse and write RDF (see :func:`parse_rdf` for ``graph`` and ``default_graph``).
+
+        A syntax error raises :class:`InputError` and writes nothing."""
+        quads = parse_rdf(data, fmt, source=source, graph=graph, default_graph=default_graph)
+        return self.load_quads(quads, replace=replace)
 
     def dump(self, fmt: RdfFormat, graph: NamedNode | None = None) -> bytes:
-        """Serialize one graph (any format) or every named graph (a dataset format)."""
+        """Serialize one graph (any format) or every named graph (a dataset format).
+
+        A dataset format (TriG, N-Quads) keeps graph names, also for a single graph, so that re-importing
+        the file puts the triples back where they were."""
         if graph is None and not fmt.supports_datasets:
             raise UsageError(f"{fmt.name} holds a single graph; name one with --graph or use TriG/N-Quads")
-        if graph is not None:
-            items: Iterable[Triple | Quad] = (q.triple for q in self.quads(graph))
-        else:
+        items: Iterable[Triple | Quad]
+        if graph is None:
             items = self.quads()
+        elif fmt.supports_datasets and fmt != RdfFormat.JSON_LD:
+            items = self.quads(graph)
+        else:
+            items = (q.triple for q in self.quads(graph))
         return serialize(items, format=fmt, prefixes=PREFIXES if fmt in _PREFIX_FORMATS else None) or b""
 
     # -- staging -----------------------------------------------------------------------------------------
-    def _publish(self, graph: NamedNode, triples: Iterable[Triple | Quad], template: str) -> int:
-        items = [t.triple if isinstance(t, Quad) else t for t in triples]
-        staging = NamedNode(graphs.STAGING_PREFIX + uuid.uuid4().hex)
-        try:
-            self._stage(staging, items)
-            self.update(template.format(staging=staging, graph=graph))
-        except BaseException:
-            self._discard(staging)
-            raise
-        return len(items)
+    @staticmethod
+    def _target(graph: NamedNode) -> NamedNode:
+        if not isinstance(graph, NamedNode):
+            raise UsageError(f"a graph must be named by an IRI, not {graph!r}")
+        if graph.value.startswith(graphs.STAGING_PREFIX):
+            raise UsageError(f"{graph.value} is a staging graph, reserved for atomic writes")
+        return graph
 
     def _publish_many(self, by_graph: dict[NamedNode, list[Triple]], replace: bool) -> dict[NamedNode, int]:
-        staged: dict[NamedNode, NamedNode] = {}
+        """Stage every graph, then publish all of them in one SPARQL update (one transaction)."""
+        staged = {graph: NamedNode(graphs.STAGING_PREFIX + uuid.uuid4().hex) for graph in by_graph}
         try:
-            for graph, triples in by_graph.items():
-                staged[graph] = NamedNode(graphs.STAGING_PREFIX + uuid.uuid4().hex)
-                self._stage(staged[graph], triples)
-            op = ("MOVE SILENT GRAPH {s} TO GRAPH {g}" if replace
-                  else "ADD SILENT GRAPH {s} TO GRAPH {g} ; DROP SILENT GRAPH {s}")
-            self.update(" ; ".join(op.format(s=s, g=g) for g, s in staged.items()))
+            self._stage_many({staged[graph]: triples for graph, triples in by_graph.items()})
+            # DROP + ADD rather than MOVE: endpoints differ on MOVE SILENT from a graph that was never
+            # created (no triples staged); dropping the target first empties it on every one of them.
+            ops = []
+            for g, s in staged.items():
+                if replace:
+                    ops.append(f"DROP SILENT GRAPH {g}")
+                ops += [f"ADD SILENT GRAPH {s} TO GRAPH {g}", f"DROP SILENT GRAPH {s}"]
+            self.update(" ;\n".join(ops))
         except BaseException:
             for s in staged.values():
                 self._discard(s)
@@ -253,6 +302,10 @@ class Store(ABC):
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.location!r})"
+
+
+def _triples(items: Iterable[Triple | Quad]) -> list[Triple]:
+    return [t.triple if isinstance(t, Quad) else t for t in items]
 
 
 PREFIXES = {

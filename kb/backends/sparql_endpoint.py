@@ -15,6 +15,7 @@ from collections.abc import Iterator
 from pyoxigraph import (NamedNode, Quad, QueryBoolean, QueryResultsFormat, QuerySolutions, RdfFormat, Triple,
                         parse, parse_query_results, serialize)
 
+from kb import graphs
 from kb.errors import StoreError, UsageError
 from kb.store import QueryResult, SelectResult, Store
 
@@ -23,6 +24,8 @@ _CHUNK = 20_000  # triples per INSERT DATA request when no graph store endpoint 
 
 
 class SparqlEndpointStore(Store):
+    backend = "sparql-endpoint"
+
     def __init__(self, url: str, timeout: float = 60.0) -> None:
         self.location = url.rstrip("/")
         parts = urllib.parse.urlsplit(self.location)
@@ -75,12 +78,28 @@ class SparqlEndpointStore(Store):
         self._request(self.update_url, sparql.encode(), "application/sparql-update")
 
     def quads(self, graph: NamedNode | None = None) -> Iterator[Quad]:
-        targets = [graph] if graph is not None else self.graphs()
-        for g in targets:
-            triples = self.query(f"CONSTRUCT {{ ?s ?p ?o }} WHERE {{ GRAPH {g} {{ ?s ?p ?o }} }}")
-            assert isinstance(triples, list)
-            for t in triples:
-                yield Quad(t.subject, t.predicate, t.object, g)
+        # One SELECT rather than a CONSTRUCT per graph: blank node labels are only consistent within one
+        # response, and a blank node may be shared by several graphs.
+        if graph is not None:
+            sparql = f"SELECT ?s ?p ?o WHERE {{ GRAPH {graph} {{ ?s ?p ?o }} }}"
+        else:
+            sparql = ("SELECT ?g ?s ?p ?o WHERE { GRAPH ?g { ?s ?p ?o } "
+                      f'FILTER(!STRSTARTS(STR(?g), "{graphs.STAGING_PREFIX}")) }}')
+        result = self.query(sparql)
+        assert isinstance(result, SelectResult)
+        for row in result.rows:
+            yield Quad(row["s"], row["p"], row["o"], graph if graph is not None else row["g"])  # type: ignore[arg-type]
+
+    def _stage_many(self, staged: dict[NamedNode, list[Triple]]) -> None:
+        if self.store_url is not None:
+            # One N-Quads POST for every graph: the server scopes blank node labels to one request.
+            quads = [Quad(t.subject, t.predicate, t.object, g) for g, triples in staged.items() for t in triples]
+            body = serialize(quads, format=RdfFormat.N_QUADS) or b""
+            self._request(self.store_url, body, "application/n-quads", method="POST")
+            return
+        # Without a graph store endpoint: chunked INSERT DATA per graph (a blank node shared by two graphs
+        # becomes two nodes there; our own data never shares blank nodes across graphs).
+        super()._stage_many(staged)
 
     def _stage(self, staging: NamedNode, triples: list[Triple]) -> None:
         if self.store_url is not None:

@@ -1,0 +1,36 @@
+"""``tidykb sim``: record, truth and snapshot through the command line."""
+from __future__ import annotations
+
+import json
+
+import cv2
+
+from tidykb.cli import main
+
+
+def test_record_then_truth(tmp_path, capsys):
+    out = tmp_path / "logs"
+    assert main(["-q", "sim", "record", "--days", "1", "--patrols-per-day", "2", "-o", str(out),
+                 "--misplace", "bottle_2=dining_table_top"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["files"] == ["day00_2026-01-05.mcap"] and summary["detections"] > 0
+    assert main(["sim", "truth", str(out)]) == 0
+    truth = json.loads(capsys.readouterr().out)
+    assert truth["final_misplacements"] == [{"object": "bottle_2", "region": "dining_table_top"}]
+    assert "classes" in truth["habits"]
+    assert main(["sim", "truth"]) == 0
+    assert "bottle" in json.loads(capsys.readouterr().out)["habits"]["classes"]
+
+
+def test_usage_errors(tmp_path, capsys):
+    assert main(["-q", "sim", "record", "--days", "1", "-o", str(tmp_path), "--misplace", "nothing"]) == 2
+    assert main(["-q", "sim", "record", "--days", "1", "-o", str(tmp_path), "--misplace", "bottle_1=moon"]) == 2
+    assert main(["sim", "truth", str(tmp_path / "missing")]) == 2
+
+
+def test_snapshot(tmp_path):
+    png = tmp_path / "home.png"
+    assert main(["-q", "sim", "snapshot", "-o", str(png), "--width", "320", "--height", "240"]) == 0
+    img = cv2.imread(str(png))
+    assert img.shape == (240, 320, 3)
+    assert img.std() > 20  # a picture, not a blank frame

@@ -1,0 +1,123 @@
+"""``tidykb sim``: record the simulated home's days, render a snapshot of it, print the ground truth."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from datetime import datetime, timezone
+from pathlib import Path
+
+from kb.errors import InputError, UsageError
+from tidykb.cli._common import note, open_output
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser("sim", help="the simulated home: record patrol logs, snapshot, ground truth",
+                                   description="The simulated home (MuJoCo) and its robot's ROS 2 MCAP logs.")
+    verbs = parser.add_subparsers(dest="sim_verb", metavar="SIMVERB", parser_class=type(parser))
+    parser.set_defaults(func=lambda args: parser.print_help(sys.stderr) or 2)
+
+    rec = verbs.add_parser("record", help="simulate days of patrols; one MCAP per day plus truth.json")
+    rec.add_argument("--days", type=int, default=41, help="days to simulate (default 41)")
+    rec.add_argument("--seed", type=int, default=0, help="random seed; same seed, same bytes (default 0)")
+    rec.add_argument("--mode", choices=("fast", "render"), default="fast",
+                     help="fast: ray-cast visibility, 3D detections; render: RGB-D images, 2D detections")
+    rec.add_argument("--start", default="2026-01-05", help="first day, YYYY-MM-DD (UTC; default 2026-01-05, a Monday)")
+    rec.add_argument("--patrols-per-day", type=int, default=None, help="limit the daily patrols (default: all)")
+    rec.add_argument("--misplace", action="append", default=[], metavar="OBJECT=REGION",
+                     help="before the last patrol put OBJECT in REGION (e.g. bottle_1=coffee_table_top); repeatable")
+    rec.add_argument("-o", "--output", required=True, metavar="DIR", help="directory for the logs")
+    rec.set_defaults(func=run_record)
+
+    snap = verbs.add_parser("snapshot", help="render a picture of the home to a PNG")
+    snap.add_argument("-o", "--output", default="-", metavar="FILE", help="PNG file, or - for stdout (default)")
+    snap.add_argument("--width", type=int, default=1280)
+    snap.add_argument("--height", type=int, default=960)
+    snap.set_defaults(func=run_snapshot)
+
+    truth = verbs.add_parser("truth", help="print the habits and the unusual placements (JSON), for evaluation")
+    truth.add_argument("directory", nargs="?", default=None,
+                       help="a recording's directory (its truth.json); without it, only the habits file")
+    truth.add_argument("--full", action="store_true", help="the whole truth file (positions per patrol, ...)")
+    truth.set_defaults(func=run_truth)
+
+
+def _parse_misplacements(items: list[str]) -> list[tuple[str, str]]:
+    out = []
+    for item in items:
+        obj, sep, region = item.partition("=")
+        if not sep or not obj or not region:
+            raise UsageError(f"--misplace {item!r}: expected OBJECT=REGION")
+        out.append((obj, region))
+    return out
+
+
+def run_record(args: argparse.Namespace) -> int:
+    from sim.record import record_days
+    from sim.world import load_home
+
+    try:
+        start = datetime.strptime(args.start, "%Y-%m-%d").replace(tzinfo=timezone.utc)
+    except ValueError:
+        raise UsageError(f"--start {args.start!r}: expected YYYY-MM-DD") from None
+    if args.days < 1:
+        raise UsageError("--days must be at least 1")
+    misplace = _parse_misplacements(args.misplace)
+    home = load_home()
+    for obj, region in misplace:
+        try:
+            home.object(obj), home.region(region)
+        except KeyError as err:
+            raise UsageError(f"--misplace: {err.args[0]}") from None
+    bar = None
+    if not args.quiet:
+        from tqdm import tqdm
+
+        bar = tqdm(total=args.days, unit="day", desc=f"sim {args.mode}", file=sys.stderr)
+    try:
+        summary = record_days(args.output, days=args.days, seed=args.seed, mode=args.mode, start=start,
+                              final_misplacements=misplace, patrols_per_day=args.patrols_per_day,
+                              progress=(lambda done, total: bar.update(1)) if bar else None)
+    finally:
+        if bar:
+            bar.close()
+    note(args, f"wrote {len(summary.files)} MCAP files and truth.json to {args.output}: "
+               f"{summary.detections} detections of {len(summary.classes)} classes in {summary.patrols} patrols")
+    json.dump(summary.as_dict(), sys.stdout, indent=1)
+    sys.stdout.write("\n")
+    return 0
+
+
+def run_snapshot(args: argparse.Namespace) -> int:
+    from sim.snapshot import encode_png, render_snapshot
+
+    if args.width < 16 or args.height < 16 or args.width > 1600 or args.height > 1200:
+        raise UsageError("--width/--height: between 16 and 1600 x 1200")
+    png = encode_png(render_snapshot(size=(args.height, args.width)))
+    with open_output(args.output) as fh:
+        fh.write(png)
+    if args.output != "-":
+        note(args, f"wrote {args.output}")
+    return 0
+
+
+def run_truth(args: argparse.Namespace) -> int:
+    from sim.household import Habits
+    from sim.record import load_truth
+
+    if args.directory is None:
+        out = {"habits": Habits.load().raw, "unusual_placements": None}
+    else:
+        path = Path(args.directory)
+        path = path if path.suffix == ".json" else path / "truth.json"
+        if not path.is_file():
+            raise UsageError(f"{path}: no such file")
+        try:
+            data = load_truth(path)
+        except (ValueError, json.JSONDecodeError) as err:
+            raise InputError(str(err), source=str(path)) from None
+        out = data if args.full else {k: data[k] for k in ("format", "seed", "mode", "start", "days", "habits",
+                                                         "unusual_placements", "final_misplacements")}
+    json.dump(out, sys.stdout, indent=1)
+    sys.stdout.write("\n")
+    return 0

@@ -1,0 +1,277 @@
+"""Write ROS 2 MCAP logs with the real writer, for tests and benchmarks (no committed binary fixtures).
+
+:class:`LogWriter` writes the standard message types ingest reads. :func:`write_patrol_log` writes a whole
+synthetic patrol: a robot driving a straight line while turning at a constant rate (so TF interpolation
+is exact), a camera on a fixed mount, objects at known map positions and their detections, 3D (fast
+mode) or 2D boxes with rendered depth images (render mode).
+"""
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from mcap_ros2.writer import Writer
+
+from kb.ingest import msgdefs
+
+NS = 1_000_000_000
+
+
+def _time(stamp_ns: int) -> dict:
+    return {"sec": int(stamp_ns // NS), "nanosec": int(stamp_ns % NS)}
+
+
+def _header(stamp_ns: int, frame: str) -> dict:
+    return {"stamp": _time(stamp_ns), "frame_id": frame}
+
+
+def quat_yaw(yaw: float) -> tuple[float, float, float, float]:
+    return (0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2))
+
+
+def quat_matrix(q: Sequence[float]) -> np.ndarray:
+    x, y, z, w = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+# base_link -> camera optical frame: camera 1.2 m up, 0.1 m forward, looking along base x
+# (optical frame: z forward, x right, y down), i.e. the REP 103 optical rotation.
+OPTICAL_Q = (-0.5, 0.5, -0.5, 0.5)
+CAMERA_T = (0.1, 0.0, 1.2)
+
+
+class LogWriter:
+    """A thin layer over ``mcap_ros2.writer.Writer`` with one method per message kind."""
+
+    def __init__(self, path: str | Path, *, chunk_size: int = 1024 * 64) -> None:
+        self._fh = open(path, "wb")
+        self.writer = Writer(self._fh, chunk_size=chunk_size)
+        self._schemas: dict[str, object] = {}
+        self._per_topic: dict[str, int] = {}
+        self.count = 0
+
+    def schema(self, ros_type: str):
+        if ros_type not in self._schemas:
+            self._schemas[ros_type] = self.writer.register_msgdef(ros_type, msgdefs.schema_text(ros_type))
+        return self._schemas[ros_type]
+
+    def write(self, topic: str, ros_type: str, message: dict, log_time: int) -> int:
+        """Write one message; returns its index on its topic (what ``tidy:messageIndex`` records)."""
+        self.writer.write_message(topic, self.schema(ros_type), message, log_time=log_time)
+        self.count += 1
+        index = self._per_topic.get(topic, 0)
+        self._per_topic[topic] = index + 1
+        return index
+
+    def write_raw(self, topic: str, ros_type: str | None, data: bytes, log_time: int) -> None:
+        """A message record with arbitrary payload bytes; ``ros_type=None`` declares the topic with no schema."""
+        if topic not in self.writer._channel_ids:
+            schema_id = self.schema(ros_type).id if ros_type else 0
+            self.writer._channel_ids[topic] = self.writer._writer.register_channel(
+                topic=topic, message_encoding="cdr", schema_id=schema_id)
+        self.writer._writer.add_message(channel_id=self.writer._channel_ids[topic], log_time=log_time,
+                                        publish_time=log_time, data=data)
+        self.count += 1
+
+    def tf(self, stamp: int, transforms: Sequence[tuple[str, str, Sequence[float], Sequence[float]]], *,
+           static: bool = False, log_time: int | None = None) -> int:
+        msg = {"transforms": [{"header": _header(stamp, parent), "child_frame_id": child,
+                               "transform": {"translation": dict(zip("xyz", map(float, t))),
+                                             "rotation": dict(zip("xyzw", map(float, q)))}}
+                              for parent, child, t, q in transforms]}
+        return self.write("/tf_static" if static else "/tf", "tf2_msgs/msg/TFMessage", msg,
+                          stamp if log_time is None else log_time)
+
+    def camera_info(self, stamp: int, frame: str, K: Sequence[float], width: int, height: int) -> int:
+        fx, fy, cx, cy = K
+        return self.write("/camera/camera_info", "sensor_msgs/msg/CameraInfo", {
+            "header": _header(stamp, frame), "height": height, "width": width, "distortion_model": "plumb_bob",
+            "d": [0.0] * 5, "k": [fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0],
+            "r": [1.0, 0, 0, 0, 1.0, 0, 0, 0, 1.0], "p": [fx, 0.0, cx, 0.0, 0.0, fy, cy, 0.0, 0.0, 0.0, 1.0, 0.0],
+        }, stamp)
+
+    def depth(self, stamp: int, frame: str, image: np.ndarray) -> int:
+        img = np.ascontiguousarray(image, dtype="<f4")
+        h, w = img.shape
+        return self.write("/camera/depth/image_raw", "sensor_msgs/msg/Image", {
+            "header": _header(stamp, frame), "height": h, "width": w, "encoding": "32FC1", "is_bigendian": 0,
+            "step": w * 4, "data": img.tobytes()}, stamp)
+
+    def detections_3d(self, stamp: int, frame: str, dets: Sequence[tuple[str, float, Sequence[float]]],
+                      topic: str = "/detections") -> int:
+        return self.write(topic, "vision_msgs/msg/Detection3DArray", {
+            "header": _header(stamp, frame),
+            "detections": [{"header": _header(stamp, frame),
+                            "results": [{"hypothesis": {"class_id": label, "score": float(score)}}],
+                            "bbox": {"center": {"position": dict(zip("xyz", map(float, p)))},
+                                     "size": {"x": 0.1, "y": 0.1, "z": 0.1}}}
+                           for label, score, p in dets]}, stamp)
+
+    def detections_2d(self, stamp: int, frame: str,
+                      dets: Sequence[tuple[str, float, tuple[float, float, float, float]]],
+                      topic: str = "/detections") -> int:
+        return self.write(topic, "vision_msgs/msg/Detection2DArray", {
+            "header": _header(stamp, frame),
+            "detections": [{"header": _header(stamp, frame),
+                            "results": [{"hypothesis": {"class_id": label, "score": float(score)}}],
+                            "bbox": {"center": {"position": {"x": float(cx), "y": float(cy)}},
+                                     "size_x": float(w), "size_y": float(h)}}
+                           for label, score, (cx, cy, w, h) in dets]}, stamp)
+
+    def episode(self, stamp: int, event: str, name: str, **extra: object) -> int:
+        return self.write("/episode", "std_msgs/msg/String",
+                          {"data": json.dumps({"event": event, "episode": name, **extra})}, stamp)
+
+    def joint_states(self, stamp: int, names: Sequence[str], positions: Sequence[float]) -> int:
+        return self.write("/joint_states", "sensor_msgs/msg/JointState", {
+            "header": _header(stamp, ""), "name": list(names), "position": [float(p) for p in positions]}, stamp)
+
+    def close(self) -> None:
+        self.writer.finish()
+        self._fh.close()
+
+    def __enter__(self) -> "LogWriter":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+@dataclass
+class Truth:
+    """What a synthetic log holds: each detection's message index (on its topic), k, label and true map
+    position, and the number of messages."""
+
+    detections: list[tuple[int, int, str, np.ndarray]] = field(default_factory=list)
+    messages: int = 0
+
+
+@dataclass(frozen=True)
+class Patrol:
+    start_ns: int = 1_709_280_000 * NS   # 2024-03-01T08:00:00Z
+    duration_s: float = 20.0
+    tf_hz: float = 10.0
+    detection_hz: float = 2.0
+    start_xy: tuple[float, float] = (0.0, 0.0)
+    velocity: tuple[float, float] = (0.1, 0.05)
+    yaw0: float = 0.0
+    yaw_rate: float = 0.05
+    odom_offset: tuple[float, float, float] = (0.5, -0.2, 0.1)  # map -> odom (x, y, yaw)
+
+    def base_pose(self, t_s: float) -> tuple[float, float, float]:
+        """map -> base_link at t seconds after start."""
+        return (self.start_xy[0] + self.velocity[0] * t_s, self.start_xy[1] + self.velocity[1] * t_s,
+                self.yaw0 + self.yaw_rate * t_s)
+
+
+def camera_to_map(patrol: Patrol, t_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """(R, t) mapping optical-frame points into the map at t seconds."""
+    x, y, yaw = patrol.base_pose(t_s)
+    R_base = quat_matrix(quat_yaw(yaw))
+    R = R_base @ quat_matrix(OPTICAL_Q)
+    t = R_base @ np.array(CAMERA_T) + np.array([x, y, 0.0])
+    return R, t
+
+
+def _odom_chain(patrol: Patrol, t_s: float) -> list[tuple[str, str, tuple, tuple]]:
+    """map->odom (fixed offset) and odom->base_link such that map->base_link is the patrol pose."""
+    ox, oy, oyaw = patrol.odom_offset
+    x, y, yaw = patrol.base_pose(t_s)
+    c, s = math.cos(-oyaw), math.sin(-oyaw)
+    dx, dy = x - ox, y - oy
+    return [("map", "odom", (ox, oy, 0.0), quat_yaw(oyaw)),
+            ("odom", "base_link", (c * dx - s * dy, s * dx + c * dy, 0.0), quat_yaw(yaw - oyaw))]
+
+
+def write_patrol_log(path: str | Path, objects: Sequence[tuple[str, Sequence[float]]], *,
+                     patrol: Patrol = Patrol(), mode: str = "3d", episodes: bool = True,
+                     image_size: tuple[int, int] = (160, 120), focal: float = 120.0,
+                     chunk_size: int = 64 * 1024, extra=None) -> Truth:
+    """A patrol log. Every detection tick sees every object in front of the camera.
+
+    ``mode="3d"``: Detection3DArray with exact optical-frame positions. ``mode="2d"``: Detection2DArray
+    boxes and a rendered depth image (spheres of radius 0.05 m on a back wall at 6 m).
+    ``extra(log, t0)`` may add messages at the start (tests use it to plant bad input).
+    """
+    truth = Truth()
+    width, height = image_size
+    K = (focal, focal, width / 2.0 - 0.5, height / 2.0 - 0.5)
+    with LogWriter(path, chunk_size=chunk_size) as log:
+        t0 = patrol.start_ns
+        if extra is not None:
+            extra(log, t0)
+        log.tf(t0, [("base_link", "camera_link", CAMERA_T, (0, 0, 0, 1)),
+                    ("camera_link", "camera_optical_frame", (0, 0, 0), OPTICAL_Q)], static=True)
+        if mode == "2d":
+            log.camera_info(t0, "camera_optical_frame", K, width, height)
+        if episodes:
+            log.episode(t0, "start", "patrol-1", robot="tiago")
+        n_tf = int(patrol.duration_s * patrol.tf_hz) + 1
+        tf_times = [t0 + int(i * NS / patrol.tf_hz) for i in range(n_tf)]
+        det_period = NS / patrol.detection_hz
+        det_times = [t0 + int((j + 0.37) * det_period) for j in range(int(patrol.duration_s * patrol.detection_hz))]
+        events = [(t, "tf") for t in tf_times] + [(t, "det") for t in det_times]
+        events.sort(key=lambda e: (e[0], e[1] == "det"))
+        for stamp, kind in events:
+            t_s = (stamp - t0) / NS
+            if kind == "tf":
+                log.tf(stamp, _odom_chain(patrol, t_s))
+                log.joint_states(stamp, ["head_pan"], [0.0])
+                continue
+            R, t = camera_to_map(patrol, t_s)
+            visible = []
+            for label, pos in objects:
+                p_cam = R.T @ (np.asarray(pos, dtype=float) - t)
+                if p_cam[2] > 0.3:
+                    visible.append((label, np.asarray(pos, dtype=float), p_cam))
+            if mode == "3d":
+                index = log.detections_3d(stamp, "camera_optical_frame",
+                                          [(label, 0.9, p) for label, _, p in visible])
+                truth.detections += [(index, k, label, pos) for k, (label, pos, _) in enumerate(visible)]
+            else:
+                image = np.full((height, width), 6.0, dtype=np.float32)
+                boxes = []
+                for label, pos, p in visible:
+                    u, v = K[0] * p[0] / p[2] + K[2], K[1] * p[1] / p[2] + K[3]
+                    r_px = focal * 0.05 / p[2]
+                    _draw_sphere(image, K, p, 0.05)
+                    boxes.append((label, 0.8, (u, v, 2 * r_px, 2 * r_px), pos))
+                log.depth(stamp, "camera_optical_frame", image)
+                kept = [b for b in boxes if 0 <= b[2][0] < width and 0 <= b[2][1] < height]
+                index = log.detections_2d(stamp, "camera_optical_frame", [(lb, sc, box) for lb, sc, box, _ in kept])
+                truth.detections += [(index, k, b[0], b[3]) for k, b in enumerate(kept)]
+        if episodes:
+            log.episode(tf_times[-1], "end", "patrol-1")
+        truth.messages = log.count
+    return truth
+
+
+def _draw_sphere(image: np.ndarray, K: tuple[float, float, float, float], center: np.ndarray, r: float) -> None:
+    """Ray-cast a sphere (camera frame) into a depth image, nearest surface wins."""
+    h, w = image.shape
+    fx, fy, cx, cy = K
+    u, v = np.meshgrid(np.arange(w), np.arange(h))
+    d = np.stack([(u - cx) / fx, (v - cy) / fy, np.ones_like(u, dtype=float)], axis=-1)
+    # |s d - c|^2 = r^2 -> s^2 |d|^2 - 2 s d.c + |c|^2 - r^2 = 0, depth z = s (d_z = 1)
+    a = np.sum(d * d, axis=-1)
+    b = -2 * (d @ center)
+    c = center @ center - r * r
+    disc = b * b - 4 * a * c
+    hit = disc >= 0
+    s = np.where(hit, (-b - np.sqrt(np.where(hit, disc, 0))) / (2 * a), np.inf)
+    image[:] = np.where(hit & (s > 0) & (s < image), s, image)
+
+
+def store_snapshot(store) -> "Dataset":
+    """A store's content, canonicalised: equal snapshots mean isomorphic datasets."""
+    from pyoxigraph import CanonicalizationAlgorithm, Dataset
+
+    dataset = Dataset(store.quads())
+    dataset.canonicalize(CanonicalizationAlgorithm.UNSTABLE)
+    return dataset

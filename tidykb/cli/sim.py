@@ -41,6 +41,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     truth.add_argument("--full", action="store_true", help="the whole truth file (positions per patrol, ...)")
     truth.set_defaults(func=run_truth)
 
+    # The semantic map lives with the other map verbs; this is the same command under the sim's name.
+    from tidykb.cli.map import run_export
+
+    export = verbs.add_parser("export-map", help="export the home's semantic map into the store (or -o FILE)",
+                              description="Same as 'tidykb map export': furniture, regions, spots and doors "
+                                          "of the simulated home into the semantic-map graph.")
+    export.add_argument("-o", "--output", metavar="FILE|-", help="write RDF here instead of the store")
+    export.add_argument("-f", "--format", help="RDF format of --output when the extension does not tell")
+    export.set_defaults(func=run_export)
+
 
 def _parse_misplacements(items: list[str]) -> list[tuple[str, str]]:
     out = []

@@ -1,0 +1,72 @@
+"""Physics primitives of the tidy executor, in real MuJoCo (the full tidy run is not wired up yet)."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from mcap_ros2.reader import read_ros2_messages
+
+from reasoner.execution import checks, motions
+from reasoner.execution.action_log import ActionLog
+from reasoner.execution.mujoco_executor import MujocoExecutor
+from reasoner.execution.statemachine import Outcome
+from sim import robot
+from sim.env import HomeEnv
+
+
+@pytest.fixture()
+def env():
+    e = HomeEnv()
+    region = e.home.region("coffee_table_top")
+    h = e.home.object("bottle_1").kind.half_height
+    e.place({"bottle_1": (region.to_world(0.0, -0.08, region.floor_z + h + 0.002), 0.0)})
+    e.forward()
+    e.settle(0.5)
+    yield e
+    e.close()
+
+
+def test_region_checks_read_the_physics_state(env) -> None:
+    table = env.home.region("coffee_table_top")
+    assert checks.objects_in(env, table) == ["bottle_1"]
+    assert checks.resting_in(env, "bottle_1", table)
+    assert not checks.in_region(env.home.region("fridge_shelf_1"), env.object_pose("bottle_1")[0])
+    assert checks.door_shut(env, "fridge_door")
+
+
+def test_level_ik_matches_mujoco_kinematics(env) -> None:
+    base, target = (1.2, 4.8, 1.0), (1.35, 5.4, 0.585)
+    q = motions.solve_level(base, target)
+    assert q is not None
+    env.set_base_pose(*base)
+    env.set_torso(q[0])
+    env.set_arm(q[1:])
+    env.forward()
+    site, rot = env.grasp_site_pose()
+    assert np.linalg.norm(site - target) < 1e-6
+    assert rot[2, 2] > 0.999  # the hand is level: a held bottle stays upright
+
+
+def test_drive_and_grasp_under_physics(env, tmp_path) -> None:
+    log = ActionLog(tmp_path / "actions.mcap")
+    ex = MujocoExecutor(env, log=log)
+    assert ex.move_to("robot", "start", "coffee_table") is Outcome.SUCCEEDED
+    x, y, _ = env.base_pose()
+    assert abs(x - 6.0) < 0.05 and abs(y - 1.45) < 0.05
+    seen, _ = env.object_pose("bottle_1")
+    assert motions.grasp_at(env, "bottle_1", seen)
+    assert env.held == "bottle_1"
+    log.close()
+    msgs = [json.loads(m.ros_msg.data) for m in read_ros2_messages(str(tmp_path / "actions.mcap"), topics=["/tidy/actions"])]
+    assert [m["event"] for m in msgs] == ["action_start", "action_end"] and msgs[1]["outcome"] == "succeeded"
+
+
+def test_injected_grasp_miss_is_a_physical_miss(env) -> None:
+    ex = MujocoExecutor(env, forced={"grasp": 1})
+    env.set_base_pose(*env.home.furniture_by_id("coffee_table").approach)
+    env.forward()
+    assert ex.pick("robot", "bottle_1", "coffee_table_top", "coffee_table") is Outcome.EXECUTION_FAILED
+    assert env.held is None and ex.injected == ["grasp"]
+    assert checks.in_region(env.home.region("coffee_table_top"), env.object_pose("bottle_1")[0])
+    env.set_gripper(robot.GRIPPER_OPEN)

@@ -61,6 +61,10 @@ def shapes() -> PackagedGraph:
     return packaged(SHAPES_FILE, graphs.SHAPES)
 
 
+def commonsense() -> PackagedGraph:
+    return packaged(COMMONSENSE_FILE, graphs.COMMONSENSE)
+
+
 def is_current(store: Store, item: PackagedGraph) -> bool:
     """True when the store's graph holds exactly this file's triples plus its hash marker."""
     count, marked = 0, False
@@ -86,5 +90,18 @@ def ensure_ontology(store: Store) -> dict[NamedNode, bool]:
     return written
 
 
-__all__ = ["ensure_ontology", "is_current", "ontology", "shapes", "packaged", "resource_bytes", "PackagedGraph",
-           "ONTOLOGY_FILE", "SHAPES_FILE", "COMMONSENSE_FILE"]
+def ensure_commonsense(store: Store) -> bool:
+    """Load commonsense.ttl into ``graphs.COMMONSENSE`` where missing or changed; True when (re)written.
+
+    Kept apart from :func:`ensure_ontology`: the commonsense priors are data (about 10k triples), needed
+    only by the resolver, and a store may hold priors of its own that the caller chose not to overwrite.
+    """
+    item = commonsense()
+    stale = not is_current(store, item)
+    if stale:
+        store.replace_graph(item.graph, item.with_marker())
+    return stale
+
+
+__all__ = ["ensure_ontology", "ensure_commonsense", "commonsense", "is_current", "ontology", "shapes", "packaged",
+           "resource_bytes", "PackagedGraph", "ONTOLOGY_FILE", "SHAPES_FILE", "COMMONSENSE_FILE"]

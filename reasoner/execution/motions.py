@@ -34,8 +34,10 @@ BASE_TURN = 1.2
 #: Clearance kept between the base and furniture when planning a route (m).
 CLEARANCE = 0.06
 #: The tray: a point on the base top in the base frame (x forward), where carried objects stand.
-TRAY = (0.18, 0.0)
+TRAY = (0.22, 0.0)
 TRAY_TOP = 0.31
+#: How far above the tray the level hand still reaches (the wrist limit binds): approaches come in low.
+TRAY_CLEAR = 0.01
 #: How close the grasp site must be to the object centre (beyond its footprint radius) to hold it.
 GRASP_TOLERANCE = 0.03
 #: Door opening: the angle swept to, and the angle it is held at while the base drives in.
@@ -176,7 +178,9 @@ UNFOLD = ((0.15, 0.0, -1.4, -2.9, 1.2, 0.0), (0.3, 0.0, -1.4, 0.0, 0.0, 0.0), (0
 
 
 def _level(env: HomeEnv) -> bool:
-    lift, elbow, wrist, roll = (env.joint(n) for n in robot.ARM_JOINTS[1:])
+    """The arm is commanded to a level-hand pose (read from the actuator targets, not the joints,
+    so a hand sagging under a load or pushed by a contact does not count as tucked)."""
+    lift, elbow, wrist, roll = (env.data.ctrl[_act(env, n)] for n in robot.ARM_JOINTS[1:])
     return abs(lift + elbow + wrist) < 0.05 and abs(roll) < 0.05
 
 
@@ -231,8 +235,15 @@ def base_point(pose: Pose, u: float, v: float, z: float) -> tuple[float, float, 
     return (x + c * u - s * v, y + s * u + c * v, z)
 
 
+#: Objects are held this far above their centre, so little of them stands above the hand: with the
+#: hand low and close to the torso the forearm comes down steeply behind the wrist and would hit a
+#: tall object's top.
+GRASP_HIGH = 0.05
+
+
 def tray_point(env: HomeEnv, half_height: float) -> tuple[float, float, float]:
-    return base_point(env.base_pose(), TRAY[0], TRAY[1], TRAY_TOP + half_height + 0.005)
+    """Where the grasp site goes to stand a held object on the tray."""
+    return base_point(env.base_pose(), TRAY[0], TRAY[1], TRAY_TOP + half_height + GRASP_HIGH + 0.005)
 
 
 def on_tray(env: HomeEnv, object_id: str) -> bool:
@@ -257,16 +268,22 @@ def _side_approach(env: HomeEnv, target: Sequence[float], back: float, up: float
 def _approaches(env: HomeEnv, target: Sequence[float]) -> list[tuple[float, float, float]]:
     """Via points to ``target``: from the side (high and back, then level and back) or, for the tray
     (right below the shoulder), from above."""
-    x, y, _ = env.base_pose()
+    pose = env.base_pose()
+    x, y, yaw = pose
     if math.hypot(target[0] - x, target[1] - y) < robot.BASE_RADIUS:
-        return [(target[0], target[1], target[2] + 0.2), (target[0], target[1], target[2] + 0.06)]
+        # Right in front of the torso the level hand only reaches a few cm above the tray: come in
+        # from the front, just above the tray top, then lower onto it.
+        u = math.cos(yaw) * (target[0] - x) + math.sin(yaw) * (target[1] - y)
+        v = -math.sin(yaw) * (target[0] - x) + math.cos(yaw) * (target[1] - y)
+        return [base_point(pose, u + 0.25, v, target[2] + 0.12),
+                base_point(pose, u + 0.1, v, target[2] + TRAY_CLEAR)]
     return [_side_approach(env, target, 0.1, 0.1), _side_approach(env, target, 0.08, 0.0)]
 
 
 def via(env: HomeEnv, target: Sequence[float], *, duration: float = 0.5) -> bool:
     """Come in to ``target`` through its approach points, then onto it."""
     points = _approaches(env, target)
-    for point, t in ((points[0], 0.8), (points[1], 0.4), (target, duration)):
+    for point, t in [(points[0], 0.8)] + [(p, 0.4) for p in points[1:]] + [(target, duration)]:
         if reach(env, point, t) == math.inf:
             return False
     return True

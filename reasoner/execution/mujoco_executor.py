@@ -114,7 +114,7 @@ class MujocoExecutor:
         r = self.home.region(region_id)
         h = self.home.object(item).kind.half_height
         v = -min(0.5 * r.half_extents[1], 0.12)
-        return r.to_world(0.0, v, r.floor_z + h + 0.01)
+        return r.to_world(0.0, v, r.floor_z + h + motions.GRASP_HIGH + 0.01)
 
     # -- actions ---------------------------------------------------------------------------------------
     @_logged
@@ -145,7 +145,7 @@ class MujocoExecutor:
         pos, _ = env.object_pose(item)
         if not checks.in_region(self.home.region(spot), pos):
             return self._fail(Outcome.PRECONDITION_FAILED, f"{item} not in {spot}")
-        seen = self._perceive(item)
+        seen = self._perceive(item) + np.array([0.0, 0.0, motions.GRASP_HIGH])
         if not motions.grasp_at(env, item, seen):
             motions.gripper(env, motions.robot.GRIPPER_OPEN, 0.1)
             motions.tuck(env)
@@ -172,7 +172,7 @@ class MujocoExecutor:
         if seen:
             return self._fail(Outcome.PRECONDITION_FAILED, f"{spot} occupied by {', '.join(seen)}")
         tray_pos, _ = env.object_pose(item)
-        if not motions.grasp_at(env, item, tray_pos):
+        if not motions.grasp_at(env, item, tray_pos + np.array([0.0, 0.0, motions.GRASP_HIGH])):
             motions.tuck(env)
             return self._fail(Outcome.EXECUTION_FAILED, f"could not take {item} from the tray")
         ok = motions.put_down(env, self._place_point(spot, item))
@@ -253,20 +253,18 @@ class MujocoExecutor:
             return self._fail(Outcome.PRECONDITION_FAILED, f"not at {location} or hand full")
         geo = self._door(door)
         if env.door_angle(door) > checks.DOOR_SHUT:
+            # From in front of the opening the handle faces away: step back to the outer stance first.
+            motions.tuck(env)
+            if not motions.drive_to(env, geo.outside):
+                return self._fail(Outcome.EXECUTION_FAILED, "cannot reach the door stance")
             grip = motions.grip_handle(env, geo)
             if grip is None:
                 motions.tuck(env)
                 return self._fail(Outcome.EXECUTION_FAILED, "handle out of reach")
-            start = env.door_angle(door)
-            motions.sweep_door(env, geo, grip, motions.DOOR_HOLD)
-            # Hold the door clear of the base while backing out of its sweep, then swing it shut.
-            motions.drive_segment(env, geo.outside, grip, lambda a: geo.handle_at(
-                motions.DOOR_HOLD + (motions.DOOR_OPEN - motions.DOOR_HOLD) * a), duration=2.5)
             motions.sweep_door(env, geo, grip, 0.0)
             motions.let_go(env, grip)
             motions.tuck(env)
             env.settle(0.5)
-            del start
         if not checks.door_shut(env, door):
             return self._fail(Outcome.POSTCONDITION_FAILED,
                               f"door not shut (angle {math.degrees(env.door_angle(door)):.1f} deg)")

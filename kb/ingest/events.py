@@ -25,6 +25,7 @@ from __future__ import annotations
 import json
 from collections.abc import Iterable
 from dataclasses import dataclass
+from functools import lru_cache
 from urllib.parse import quote
 
 import numpy as np
@@ -51,6 +52,7 @@ T = {name: str(getattr(tidy, name)) for name in (
 EPISODE_CLASSES = {"patrol": T["Patrol"], "tidy": T["TidyTask"], "task": T["TidyTask"]}
 
 
+@lru_cache(maxsize=4096)  # the same few topics and log ids, thousands of times per log
 def segment(text: str) -> str:
     """Text as IRI path characters (slashes kept: a topic is a path)."""
     return quote(text.strip("/"), safe="-._~/")

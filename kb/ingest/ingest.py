@@ -27,6 +27,7 @@ from kb.ingest.events import Episode, LogIdentity, Placed, log_triples
 from kb.ingest.labels import LabelMap
 from kb.ingest.reader import LogReader, ReadReport
 from kb.ingest.tf_buffer import NS, TFBuffer, TransformError, yaw_of
+from kb.errors import InputError
 from kb.store import Store
 
 # Reasons a detection is not placed (keys of IngestReport.dropped).
@@ -184,35 +185,6 @@ def _stamp(header: object) -> int:
     return header.stamp.sec * NS + header.stamp.nanosec  # type: ignore[attr-defined]
 
 
-def _best_hypothesis(det: object) -> tuple[str, float] | None:
-    best = None
-    for result in det.results:  # type: ignore[attr-defined]
-        hyp = getattr(result, "hypothesis", result)  # vision_msgs >= 4 nests it; 2.x/3.x does not
-        label = getattr(hyp, "class_id", None)
-        if label is None:
-            label = getattr(hyp, "id", "")
-        score = float(hyp.score)
-        if best is None or score > best[1]:
-            best = (str(label), score)
-    return best
-
-
-def _box_2d(det: object) -> tuple[float, float, float, float]:
-    bbox = det.bbox  # type: ignore[attr-defined]
-    center = bbox.center
-    pos = getattr(center, "position", center)  # vision_msgs >= 4: Pose2D.position; older: Pose2D.x/y
-    return float(pos.x), float(pos.y), float(bbox.size_x), float(bbox.size_y)
-
-
-def _point_3d(det: object) -> tuple[float, float, float]:
-    p = det.bbox.center.position  # type: ignore[attr-defined]
-    point = (float(p.x), float(p.y), float(p.z))
-    if point == (0.0, 0.0, 0.0) and det.results:  # type: ignore[attr-defined]
-        q = det.results[0].pose.pose.position  # type: ignore[attr-defined]
-        point = (float(q.x), float(q.y), float(q.z))
-    return point
-
-
 def _parse_marker(text: str) -> dict:
     try:
         value = json.loads(text)
@@ -235,6 +207,7 @@ def build_log_graph(path: str | os.PathLike[str], labels: LabelMap,
     markers: list[tuple[int, dict]] = []
     found = _Collector()
     routes: dict[int, str | None] = {}
+    class_of: dict[str, str | None] = {}
     robot = options.robot
 
     def place_2d(p: _Pending2D, image_msg: object) -> None:
@@ -269,12 +242,12 @@ def build_log_graph(path: str | os.PathLike[str], labels: LabelMap,
             continue
         if kind == IGNORED:
             continue
-        decoded = reader.decode(msg)
+        decoded = reader.values(msg)
         if decoded is None:  # recover mode: counted as lost by the reader
             continue
         if kind in (TF, TF_STATIC):
             try:
-                tf.add_tf_message(decoded, static=kind == TF_STATIC)
+                tf.add_samples(decoded, static=kind == TF_STATIC)
             except ValueError as err:
                 reader._fail(f"message {msg.index} on {msg.topic}: {err}", msg.offset, lost=1)
         elif kind == CAMERA_INFO:
@@ -300,32 +273,34 @@ def build_log_graph(path: str | os.PathLike[str], labels: LabelMap,
                     still.append(p)
             pending = still
         elif kind in (DET2D, DET3D):
-            array_stamp, array_frame = _stamp(decoded.header), decoded.header.frame_id.lstrip("/")
-            for k, det in enumerate(decoded.detections):
-                report.detections += 1
-                hyp = _best_hypothesis(det)
+            array_stamp, array_frame, dets = decoded
+            array_frame = array_frame.lstrip("/")
+            report.detections += len(dets)
+            for k, (stamp, frame, hyp, geometry) in enumerate(dets):
                 if hyp is None:
                     report.dropped[NO_HYPOTHESIS] += 1
                     continue
                 label, score = hyp
-                cls = labels.get(label)
+                cls = class_of.get(label, "?")
+                if cls == "?":
+                    cls = class_of[label] = labels.get(label)
                 if cls is None:
                     report.unknown_labels[label] += 1
                     report.dropped[UNKNOWN_LABEL] += 1
                     continue
-                stamp = _stamp(det.header) or array_stamp
-                frame = det.header.frame_id.lstrip("/") or array_frame
+                stamp = stamp or array_stamp
+                frame = frame.lstrip("/") or array_frame
                 if kind == DET3D:
-                    found.add(msg.channel_index, msg.log_time, k, msg.topic, stamp, frame, label, cls, score, _point_3d(det))
+                    found.add(msg.channel_index, msg.log_time, k, msg.topic, stamp, frame, label, cls, score, geometry)
                     continue
-                p = _Pending2D(msg.channel_index, msg.log_time, k, msg.topic, stamp, frame, label, score, _box_2d(det))
+                p = _Pending2D(msg.channel_index, msg.log_time, k, msg.topic, stamp, frame, label, score, geometry)
                 image = match_depth(p)
                 if image is not None:
                     place_2d(p, image)
                 else:
                     pending.append(p)
         elif kind == EPISODE:
-            markers.append((msg.log_time, _parse_marker(decoded.data)))
+            markers.append((msg.log_time, _parse_marker(decoded)))
     report.dropped[NO_DEPTH_IMAGE] += len(pending)
 
     episodes = _episodes(markers, reader.start_time or 0)
@@ -412,17 +387,135 @@ def _place(found: _Collector, tf: TFBuffer, options: IngestOptions, report: Inge
 def ingest(store: Store, path: str | os.PathLike[str], options: IngestOptions = IngestOptions(),
            labels: LabelMap | None = None) -> IngestReport:
     """Ingest one log: its graph is replaced in one transaction, or (on error) the store is untouched."""
-    labels = labels or LabelMap.from_store(store)
-    built = build_log_graph(path, labels, options)
-    started = time.perf_counter()
-    triples = built.triples()
-    if options.validate_sample:
-        from kb.validation import require_valid
+    result = ingest_many(store, [path], options, labels)[0]
+    if isinstance(result, Exception):
+        raise result
+    return result
 
-        require_valid(sample_for_validation(triples, options.validate_sample), what=f"log {path} (sample)")
-    store.replace_graph(built.graph, triples)
-    built.report.seconds += time.perf_counter() - started
-    return built.report
+
+# Logs written per store call: a few calls for a 41-day memory, so that the store writes one batch (in a
+# thread: pyoxigraph releases the GIL while loading) while the next batch is read; and well below
+# pyoxigraph's bulk-load batch (1M quads), so each call is one ingestion of index files.
+_BATCH_TRIPLES = 80_000
+
+
+def ingest_many(store: Store, paths: list, options: IngestOptions = IngestOptions(),
+                labels: LabelMap | None = None) -> list[IngestReport | InputError]:
+    """Ingest several logs, each all-or-nothing: a log that cannot be read (or whose sample fails SHACL) is
+    returned as its error, not written, and does not stop the others. Logs are read and turned into text,
+    then written in few store calls (one per ~80k triples, overlapping with reading the next logs), which
+    is where the speed of a batch comes from (see benchmarks/ingest.py). A store failure raises; the logs
+    of the failed call are not written, those of earlier calls are.
+    """
+    from concurrent.futures import Future, ThreadPoolExecutor
+
+    labels = labels or LabelMap.from_store(store)
+    results: list[IngestReport | InputError] = []
+    batch: list[tuple[int, LogGraph]] = []
+    size = 0
+    pending: Future | None = None
+    with ThreadPoolExecutor(max_workers=1) as writer:
+        def flush() -> None:
+            nonlocal pending, batch, size
+            good = _checked(batch, options, paths, results)
+            if pending is not None:
+                pending.result()  # one write at a time, in order; its error raises here
+                pending = None
+            if good:
+                pending = writer.submit(_write, store, good)
+            batch, size = [], 0
+
+        for i, path in enumerate(paths):
+            try:
+                built = build_log_graph(path, labels, options)
+            except InputError as err:
+                results.append(err)
+                continue
+            results.append(built.report)
+            batch.append((i, built))
+            size += built.report.triples
+            if size >= _BATCH_TRIPLES:
+                flush()
+        flush()
+        if pending is not None:
+            pending.result()
+    return results
+
+
+def _checked(batch: list[tuple[int, LogGraph]], options: IngestOptions, paths: list,
+             results: list) -> list[LogGraph]:
+    """The logs of a batch whose SHACL sample conforms; the others become their error in ``results``."""
+    if not options.validate_sample or not batch:
+        return [b for _, b in batch]
+    started = time.perf_counter()
+    # The sample is for the whole call (``validate_sample`` detections over all its logs, at least one
+    # per log), so a batch of many logs costs no more pyshacl time than one log did.
+    per_log = max(1, -(-options.validate_sample // len(paths)))
+    failed = dict(_validate_samples([b for _, b in batch], per_log * len(batch),
+                                    [str(paths[i]) for i, _ in batch]))
+    for j, err in failed.items():
+        results[batch[j][0]] = err
+    good = [b for j, (_, b) in enumerate(batch) if j not in failed]
+    for b in good:
+        b.report.seconds += (time.perf_counter() - started) / len(good)
+    return good
+
+
+def _write(store: Store, batch: list[LogGraph]) -> None:
+    started = time.perf_counter()
+    store.write_ntriples({b.graph: b.ntriples for b in batch}, replace=True, trusted=True)
+    share = (time.perf_counter() - started) / len(batch)
+    for b in batch:
+        b.report.seconds += share
+
+
+def _validate_samples(built: list[LogGraph], n: int, paths: list[str]) -> list[tuple[int, InputError]]:
+    """SHACL on a sample of each log: all samples in one pyshacl run (its fixed cost dominates a small
+    sample); only when that finds a violation is each log checked alone, to name the culprits."""
+    from kb.errors import ValidationError
+    from kb.validation import require_valid
+
+    per_log = max(1, -(-n // len(built)))  # ceil: the batch sees at least n detections, each log >= 1
+    samples = [sample_text(b.ntriples, per_log) for b in built]
+    try:
+        require_valid(list(parse(b"".join(samples), format=RdfFormat.N_TRIPLES)), what="logs (sample)")
+        return []
+    except ValidationError:
+        pass
+    failed = []
+    for i, (sample, path) in enumerate(zip(samples, paths)):
+        try:
+            require_valid(list(parse(sample, format=RdfFormat.N_TRIPLES)), what=f"log {path} (sample)")
+        except ValidationError as err:
+            failed.append((i, err))
+    return failed
+
+
+_DETECTION_TYPE = b" <http://www.w3.org/1999/02/22-rdf-syntax-ns#type> <https://w3id.org/tidykb/ontology#Detection> ."
+
+
+def sample_text(ntriples: bytes, n: int) -> bytes:
+    """The lines of ``n`` detections spread over the log, plus those of every node they point to, and of
+    the nodes those point to (a message's log), from the log's N-Triples text (one triple per line)."""
+    lines = ntriples.split(b"\n")
+    by_subject: dict[bytes, list[bytes]] = {}
+    detections = []
+    for line in lines:
+        if not line:
+            continue
+        subject = line[:line.index(b" ")]
+        by_subject.setdefault(subject, []).append(line)
+        if line.endswith(_DETECTION_TYPE):
+            detections.append(subject)
+    step = max(1, len(detections) // n) if n else 1
+    keep = dict.fromkeys(detections[::step][:n])
+    for _ in range(2):
+        for subject in list(keep):
+            for line in by_subject.get(subject, ()):
+                obj = line.split(b" ", 2)[2]
+                if obj.startswith(b"<"):
+                    keep.setdefault(obj[:obj.index(b">") + 1])
+    return b"".join(line + b"\n" for subject in keep for line in by_subject.get(subject, ()))
 
 
 def sample_for_validation(triples: list, n: int) -> list:

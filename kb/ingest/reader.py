@@ -31,6 +31,7 @@ from mcap.stream_reader import CRCValidationError, breakup_chunk
 from mcap_ros2.decoder import DecoderFactory
 
 from kb.errors import InputError
+from kb.ingest import cdr
 
 MAGIC = b"\x89MCAP0\r\n"
 
@@ -87,6 +88,7 @@ class LogReader:
         self.first_time: int | None = None   # the log time of the first message in the file (its identity)
         self._factory = DecoderFactory()
         self._decoders: dict[int, Callable[[bytes], Any]] = {}
+        self._values: dict[int, Callable[[bytes], Any]] = {}
         self._last_time: int | None = None  # the latest log time kept: the log's end time
         self._next_index = 0
         self._channel_counts: dict[int, int] = {}
@@ -261,20 +263,53 @@ class LogReader:
         yield LogMessage(index, channel_index, channel.topic, schema.name, msg.log_time, offset, msg.data, channel.id)
 
     # -- decoding ---------------------------------------------------------------------------------------
-    def decode(self, message: LogMessage) -> Any | None:
-        """The decoded ROS 2 message, or None (recover mode) when it does not decode."""
-        decoder = self._decoders.get(message.channel_id)
+    def values(self, message: LogMessage) -> Any | None:
+        """The message as the plain values of :mod:`kb.ingest.cdr` (its types only), or None (recover mode)
+        when it does not decode. The hand-written decoder serves a channel whose schema has the standard
+        layout; any other goes through ``mcap_ros2`` and is converted."""
         try:
+            fn = self._values.get(message.channel_id)
+            if fn is None:
+                fn = self._values[message.channel_id] = self._values_fn(message.channel_id)
+            return fn(message.data)
+        except Exception as err:  # noqa: BLE001 - CDR errors come as struct, index or value errors
+            self._fail(f"message {message.index} on {message.topic} ({message.type}) does not decode "
+                       f"({_why(err)})", message.offset, lost=1)
+            self.report.messages -= 1
+            return None
+
+    def _values_fn(self, cid: int) -> Callable[[bytes], Any]:
+        channel = self.channels[cid]
+        schema = self.schemas[channel.schema_id]
+        name = cdr.canonical(schema.name)
+        standard = (channel.message_encoding == "cdr" and schema.encoding == "ros2msg"
+                    and cdr.fits(name, schema.data.decode("utf-8", "replace")))
+        fast = cdr.FAST.get(name) if standard else None
+        convert = cdr.CONVERT.get(name, lambda decoded: decoded)  # CameraInfo, Image: same field names
+
+        def values(data: bytes) -> Any:
+            if fast is not None and len(data) > 1 and data[1] == 1:  # little endian: the common case
+                return fast(data)
+            return convert(self._decode_generic(cid, data))
+        return values
+
+    def _decode_generic(self, channel_id: int, data: bytes) -> Any:
+        decoder = self._decoders.get(channel_id)
+        if decoder is None:
+            channel = self.channels[channel_id]
+            schema = self.schemas[channel.schema_id]
+            if channel.message_encoding != "cdr" or schema.encoding != "ros2msg":
+                raise McapError(f"encoding {channel.message_encoding}/{schema.encoding}, not cdr/ros2msg")
+            decoder = self._factory.decoder_for(channel.message_encoding, schema)
             if decoder is None:
-                channel = self.channels[message.channel_id]
-                schema = self.schemas[channel.schema_id]
-                if channel.message_encoding != "cdr" or schema.encoding != "ros2msg":
-                    raise McapError(f"encoding {channel.message_encoding}/{schema.encoding}, not cdr/ros2msg")
-                decoder = self._factory.decoder_for(channel.message_encoding, schema)
-                if decoder is None:
-                    raise McapError("no ROS 2 decoder for its schema")
-                self._decoders[message.channel_id] = decoder
-            return decoder(message.data)
+                raise McapError("no ROS 2 decoder for its schema")
+            self._decoders[channel_id] = decoder
+        return decoder(data)
+
+    def decode(self, message: LogMessage) -> Any | None:
+        """The decoded ROS 2 message (``mcap_ros2``'s object), or None (recover mode) when it does not decode."""
+        try:
+            return self._decode_generic(message.channel_id, message.data)
         except Exception as err:  # noqa: BLE001 - CDR errors come as struct, index or value errors
             self._fail(f"message {message.index} on {message.topic} ({message.type}) does not decode "
                        f"({_why(err)})", message.offset, lost=1)

@@ -89,6 +89,11 @@ class TFBuffer:
             self.add(ts.header.frame_id, ts.child_frame_id, stamp, (tr.x, tr.y, tr.z), (q.x, q.y, q.z, q.w),
                      static=static)
 
+    def add_samples(self, samples: list[tuple], *, static: bool = False) -> None:
+        """Transforms as ``(parent, child, stamp_ns, tx, ty, tz, qx, qy, qz, qw)`` (see :mod:`kb.ingest.cdr`)."""
+        for parent, child, stamp, tx, ty, tz, qx, qy, qz, qw in samples:
+            self.add(parent, child, stamp, (tx, ty, tz), (qx, qy, qz, qw), static=static)
+
     @property
     def frames(self) -> set[str]:
         return set(self._edges) | {e.parent for e in self._edges.values()}

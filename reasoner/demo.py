@@ -1,0 +1,212 @@
+"""The end-to-end tidy demo, and the plan stage `tidykb plan` shares with it.
+
+simulate (sim.record, fast mode, bottle_1 on the coffee table before the last patrol) -> ingest every
+log -> export the semantic map -> learn placements -> find the latest patrol's misplaced objects ->
+build the task from the KB (task_builder) and plan (Fast Downward) -> state machine -> execute in the
+MuJoCo home -> check the outcome in the physics state. Each stage is timed.
+"""
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from kb.errors import InputError
+from kb.store import Store
+
+DEMO_MISPLACEMENT = ("bottle_1", "coffee_table_top")
+
+
+@dataclass
+class PlanRun:
+    built: object  # task_builder.BuiltTask
+    output: object  # solve.PlanOutput
+    machine: object | None = None  # statemachine.StateMachine
+    dot: Path | None = None
+    png: Path | None = None
+    png_error: str = ""
+
+    @property
+    def solved(self) -> bool:
+        return self.output.result.solved  # type: ignore[attr-defined]
+
+
+def plan_tidy(store: Store, out_dir: Path, *, objects: Sequence[str] | None = None, truth: dict | None = None,
+              name: str = "tidy") -> PlanRun:
+    """Build the task from the KB, write domain.pddl, problem.pddl, plan.txt and (when solved) the state
+    machine as statemachine.dot and .png in ``out_dir``."""
+    from reasoner.execution.statemachine import compile_plan
+    from reasoner.planning.solve import plan_task
+    from reasoner.task_builder import build_task
+
+    built = build_task(store, objects=objects, truth=truth, name=name)
+    if not built.task.items:
+        raise InputError("nothing to tidy: no misplaced object on the latest patrol"
+                         + (f" ({'; '.join(built.skipped)})" if built.skipped else ""))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    output = plan_task(built.task, out_dir)
+    run = PlanRun(built, output)
+    if output.result.solved:
+        machine = compile_plan(output.result.actions, built.task, output.names)
+        run.machine = machine
+        run.dot = machine.write_dot(out_dir / "statemachine.dot", title=f"tidy plan: {name}")
+        try:
+            run.png = machine.render_png(out_dir / "statemachine.png", title=f"tidy plan: {name}")
+        except Exception as err:  # Graphviz missing: the DOT is still there
+            run.png_error = str(err)
+    return run
+
+
+@dataclass
+class Execution:
+    succeeded: bool
+    terminal: str
+    reason: str
+    trace: list[str]
+    checks: dict[str, bool]
+    pictures: dict[str, Path] = field(default_factory=dict)
+    note: str = ""
+
+
+def _scene_from_truth(env, truth: dict, task) -> None:
+    """The items to tidy where the sim's truth has them at the last patrol, with whatever else stands in
+    the regions of the task (the rest of the home stays parked: it plays no part in the checks)."""
+    objects = truth["patrols"][-1]["objects"]
+    regions = {s.name for s in task.spots}
+    items = {i.name for i in task.items}
+    env.place({oid: (o["position"], o.get("yaw", 0.0)) for oid, o in objects.items()
+               if oid in items or o.get("region") in regions - {i.spot for i in task.items}})
+    env.settle(0.5)
+
+
+def execute(run: PlanRun, truth: dict, out_dir: Path) -> Execution:
+    """Run the state machine in the MuJoCo home set up as at the last patrol, then check physically:
+    each item at rest in the region it was placed in, every door that was closed shut."""
+    from reasoner.execution import checks
+    from reasoner.execution import mujoco_executor as mx
+    from reasoner.execution.statemachine import run as run_machine
+    from sim.env import HomeEnv
+
+    task = run.built.task  # type: ignore[attr-defined]
+    env = HomeEnv()
+    pictures: dict[str, Path] = {}
+    try:
+        _scene_from_truth(env, truth, task)
+        _render(env, out_dir / "before.png", pictures, "before")
+        executor = mx.MujocoExecutor(env)
+        result = run_machine(run.machine, executor)  # type: ignore[arg-type]
+        _render(env, out_dir / "after.png", pictures, "after")
+        placed = {s.step.args[1]: s.step.args[2] for s in result.trace
+                  if s.step.action == "place" and s.outcome.name == "SUCCEEDED"}
+        verdict: dict[str, bool] = {}
+        for item in task.items:
+            region = placed.get(item.name)
+            verdict[f"{item.name} at rest in {region or 'its goal'}"] = bool(
+                region and checks.resting_in(env, item.name, env.home.region(region)))
+        for door in task.doors:
+            if not door.open:
+                verdict[f"{door.name} shut"] = checks.door_shut(env, door.name)
+        trace = [f"{t.state}: {t.outcome.value}" for t in result.trace]
+        ok = result.succeeded and all(verdict.values())
+        return Execution(ok, result.terminal.value, result.reason, trace, verdict, pictures)
+    finally:
+        env.close()
+
+
+def _render(env, path: Path, pictures: dict[str, Path], key: str) -> None:
+    """A picture of the home from the scene's overview camera, if rendering works here (needs GL)."""
+    try:
+        import imageio.v3 as iio  # noqa: F401
+    except ImportError:
+        iio = None
+    try:
+        image = env.render(None, hide_robot=False, segmentation=False)
+        rgb = getattr(image, "rgb", image)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if iio is not None:
+            iio.imwrite(path, rgb)
+        else:
+            from PIL import Image
+            Image.fromarray(rgb).save(path)
+        pictures[key] = path
+    except Exception:  # no GL context on this machine: no pictures, the outcome is still checked
+        pass
+
+
+@dataclass
+class DemoReport:
+    stages: list[tuple[str, float]] = field(default_factory=list)
+    lines: list[str] = field(default_factory=list)
+    plan: PlanRun | None = None
+    execution: Execution | None = None
+    misplaced: list[str] = field(default_factory=list)
+
+    def time(self, name: str, start: float) -> None:
+        self.stages.append((name, time.perf_counter() - start))
+
+
+def run_demo(out_dir: Path, *, days: int = 41, seed: int = 0, store: Store | None = None,
+             patrols_per_day: int | None = None, objects: Sequence[str] | None = ("bottle_1",),
+             execute_in_sim: bool = True, progress: Callable[[str, int, int], None] | None = None) -> DemoReport:
+    """The whole demo into ``out_dir`` (logs/, store/ unless ``store`` is given, plan/)."""
+    from kb.bootstrap import ensure_ontology
+    from kb.ingest import ingest
+    from kb.store import open_store
+    from reasoner.placement_facts import learn_placements, misplaced
+    from reasoner.semantic_map import export_semantic_map
+    from reasoner.task_builder import name_items
+    from sim.record import record_days
+
+    report = DemoReport()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    t = time.perf_counter()
+    summary = record_days(out_dir / "logs", days=days, seed=seed, mode="fast",
+                          final_misplacements=[DEMO_MISPLACEMENT], patrols_per_day=patrols_per_day,
+                          progress=(lambda d, n: progress("simulate", d, n)) if progress else None)
+    report.time("simulate", t)
+    truth = json.loads(Path(summary.truth).read_text())
+
+    t = time.perf_counter()
+    if store is None:
+        store = open_store(str(out_dir / "store"))
+    ensure_ontology(store)
+    for i, path in enumerate(summary.files):
+        ingest(store, path)
+        if progress:
+            progress("ingest", i + 1, len(summary.files))
+    report.time("ingest", t)
+
+    t = time.perf_counter()
+    export_semantic_map(store)
+    report.time("semantic map", t)
+
+    t = time.perf_counter()
+    fit = learn_placements(store, seed=seed)
+    report.time("learn placements", t)
+    report.lines.append(f"placement models: {fit.classes} classes, {fit.clusters} clusters")
+
+    t = time.perf_counter()
+    found = misplaced(store)
+    names = name_items(found, truth)
+    report.misplaced = [f"{n} ({m.cls.rsplit('#', 1)[-1]}, p = {m.probability:.3f})" for n, m in zip(names, found)]
+    report.time("find misplaced", t)
+
+    t = time.perf_counter()
+    report.plan = plan_tidy(store, out_dir / "plan", objects=objects, truth=truth, name="demo")
+    report.time("resolve + plan", t)
+    if not report.plan.solved:
+        return report
+
+    if execute_in_sim:
+        t = time.perf_counter()
+        try:
+            report.execution = execute(report.plan, truth, out_dir / "plan")
+        except (ImportError, AttributeError) as err:
+            report.lines.append(f"execution skipped: the physics executor is not available ({err})")
+        report.time("execute (physics)", t)
+    return report
+
+
+__all__ = ["plan_tidy", "PlanRun", "execute", "Execution", "run_demo", "DemoReport", "DEMO_MISPLACEMENT"]

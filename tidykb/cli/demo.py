@@ -1,0 +1,72 @@
+"""``tidykb demo``: simulate, ingest, learn, find the misplaced bottle, plan, execute in physics."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from kb.errors import EXIT_FAILURE, EXIT_OK
+
+HELP = "the end-to-end tidy demo in the simulated home"
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "demo", help=HELP,
+        description="Simulate DAYS days (fast mode) with bottle_1 left on the coffee table before the last "
+                    "patrol, ingest the logs into a fresh store in DIR, export the semantic map, learn the "
+                    "placements, find the misplaced objects, plan the tidy-up of the bottle and execute it in "
+                    "the MuJoCo home; prints the plan, the physically checked outcome, the pictures and the "
+                    "time of each stage.")
+    parser.add_argument("-o", "--out", default="tidykb-demo", metavar="DIR", help="output directory")
+    parser.add_argument("--days", type=int, default=41, help="days to simulate (default 41)")
+    parser.add_argument("--seed", type=int, default=0, help="simulation seed (default 0)")
+    parser.add_argument("--no-execute", action="store_true", help="stop after planning")
+    parser.set_defaults(func=run)
+
+
+def _progress(quiet: bool):
+    def show(stage: str, done: int, total: int) -> None:
+        if quiet:
+            return
+        bar = "#" * (30 * done // total)
+        print(f"\r{stage:9s} [{bar:30s}] {done}/{total}", end="" if done < total else "\n",
+              file=sys.stderr, flush=True)
+    return show
+
+
+def run(args: argparse.Namespace) -> int:
+    from reasoner.demo import run_demo
+
+    out = Path(args.out)
+    report = run_demo(out, days=args.days, seed=args.seed, execute_in_sim=not args.no_execute,
+                      progress=_progress(args.quiet))
+    for line in report.lines:
+        print(line)
+    print("misplaced on the latest patrol: " + (", ".join(report.misplaced) or "none"))
+    run_ = report.plan
+    plan = run_.output.result
+    if not plan.solved:
+        print(f"no plan ({plan.status.value}): {plan.explanation}")
+        return EXIT_FAILURE
+    print(f"plan ({plan.status.value}, {plan.engine}):")
+    for a in plan.actions:
+        print(f"  {a.ipc()}")
+    code = EXIT_OK
+    ex = report.execution
+    if ex is not None:
+        print(f"outcome: {'SUCCEEDED' if ex.succeeded else 'FAILED'} ({ex.terminal}{': ' + ex.reason if ex.reason else ''})")
+        for what, ok in ex.checks.items():
+            print(f"  physics check: {what}: {'yes' if ok else 'NO'}")
+        code = EXIT_OK if ex.succeeded else EXIT_FAILURE
+    print("pictures:")
+    print(f"  state machine: {run_.png or run_.dot}")
+    if ex is not None:
+        for k, p in ex.pictures.items():
+            print(f"  render {k}: {p}")
+    print(f"  plan files: {run_.output.domain_file.parent}")
+    print("time per stage:")
+    for name, s in report.stages:
+        print(f"  {name:18s} {s:6.2f} s")
+    print(f"  {'total':18s} {sum(s for _, s in report.stages):6.2f} s")
+    return code

@@ -19,7 +19,7 @@ def test_demo_plans_open_and_close_for_the_fridge(report) -> None:
     assert report.plan.png is None or report.plan.png.exists()
 
 
-@pytest.mark.xfail(strict=False, reason="physics executor: pick onto the tray not finished yet")
+@pytest.mark.xfail(strict=True, reason="physics executor: pick onto the tray not finished yet (issue 7)")
 def test_bottle_ends_in_the_fridge_with_the_door_shut(report) -> None:
     ex = report.execution
     assert ex.checks and all(ex.checks.values()), ex

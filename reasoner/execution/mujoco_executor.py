@@ -188,6 +188,18 @@ class MujocoExecutor:
             return self._fail(Outcome.POSTCONDITION_FAILED, f"{item} not at rest in {spot} (at {np.round(pos, 3)})")
         return Outcome.SUCCEEDED
 
+    def _grip_from_outside(self, geo):
+        """Drive to the door's outer stance (outside its swing) and grip the handle: the grip, or the
+        failure outcome (open, close and regrasp_handle all start this way)."""
+        motions.tuck(self.env)
+        if not motions.drive_to(self.env, geo.outside):
+            return self._fail(Outcome.EXECUTION_FAILED, "cannot reach the door stance")
+        grip = motions.grip_handle(self.env, geo)
+        if grip is None:
+            motions.tuck(self.env)
+            return self._fail(Outcome.EXECUTION_FAILED, "handle out of reach")
+        return grip
+
     def _door(self, door_id: str):
         return motions.door_geometry(self.env, door_id)
 
@@ -199,13 +211,9 @@ class MujocoExecutor:
         if env.door_angle(door) > OPENED:
             return Outcome.SUCCEEDED
         geo = self._door(door)
-        motions.tuck(env)
-        if not motions.drive_to(env, geo.outside):
-            return self._fail(Outcome.EXECUTION_FAILED, "cannot reach the door stance")
-        grip = motions.grip_handle(env, geo)
-        if grip is None:
-            motions.tuck(env)
-            return self._fail(Outcome.EXECUTION_FAILED, "handle out of reach")
+        grip = self._grip_from_outside(geo)
+        if isinstance(grip, Outcome):
+            return grip
         dof = env.model.jnt_dofadr[env.model.joint(geo.door.joint).id]
         friction = float(env.model.dof_frictionloss[dof])
         stuck = self._inject("door", self.door_stuck_rate)
@@ -235,14 +243,9 @@ class MujocoExecutor:
     def regrasp_handle(self, robot: str, door: str, location: str) -> Outcome:
         """Recovery after a door did not open: back to the stance, check the handle is reachable."""
         env = self.env
-        geo = self._door(door)
-        motions.tuck(env)
-        if not motions.drive_to(env, geo.outside):
-            return self._fail(Outcome.EXECUTION_FAILED, "cannot reach the door stance")
-        grip = motions.grip_handle(env, geo)
-        if grip is None:
-            motions.tuck(env)
-            return self._fail(Outcome.EXECUTION_FAILED, "handle out of reach")
+        grip = self._grip_from_outside(self._door(door))
+        if isinstance(grip, Outcome):
+            return grip
         motions.let_go(env, grip)
         return Outcome.SUCCEEDED
 
@@ -254,13 +257,9 @@ class MujocoExecutor:
         geo = self._door(door)
         if env.door_angle(door) > checks.DOOR_SHUT:
             # From in front of the opening the handle faces away: step back to the outer stance first.
-            motions.tuck(env)
-            if not motions.drive_to(env, geo.outside):
-                return self._fail(Outcome.EXECUTION_FAILED, "cannot reach the door stance")
-            grip = motions.grip_handle(env, geo)
-            if grip is None:
-                motions.tuck(env)
-                return self._fail(Outcome.EXECUTION_FAILED, "handle out of reach")
+            grip = self._grip_from_outside(geo)
+            if isinstance(grip, Outcome):
+                return grip
             motions.sweep_door(env, geo, grip, 0.0)
             motions.let_go(env, grip)
             motions.tuck(env)

@@ -3,7 +3,11 @@
 The files ship inside the ``ontologies`` package and are read through ``importlib.resources``, so this
 works from an installed wheel as well as from a checkout. Each graph carries one extra triple,
 ``<graph> tidy:contentSha256 "<hex>"``, naming the file it was loaded from; a graph is rewritten only
-when that hash or the graph's size differs from the packaged file (missing, stale or edited in place).
+when that hash or the graph's size differs from the packaged file (missing, stale or damaged in place).
+
+An ontology the user edited through ``tidykb onto`` carries ``<graph> tidy:editedFrom "<hex>"`` instead
+of the content marker; such a graph belongs to the user and is never rewritten here (``force=True``, as
+``tidykb onto reset`` uses, goes back to the packaged file).
 """
 from __future__ import annotations
 
@@ -76,14 +80,27 @@ def is_current(store: Store, item: PackagedGraph) -> bool:
     return marked and count == len(item.triples) + 1
 
 
-def ensure_ontology(store: Store) -> dict[NamedNode, bool]:
+def is_edited(store: Store, graph: NamedNode) -> bool:
+    """True when ``graph`` holds a user's edit of a packaged file (the ``tidy:editedFrom`` marker)."""
+    from kb.queries import run_query  # kb.queries imports the store; bootstrap stays importable on its own
+
+    return bool(run_query(store, "graph_edited", graph=graph))
+
+
+def edited_marker(graph: NamedNode, sha256: str) -> Triple:
+    """The triple that marks ``graph`` as edited from the packaged file with hash ``sha256``."""
+    return Triple(graph, tidy.editedFrom, Literal(sha256))
+
+
+def ensure_ontology(store: Store, *, force: bool = False) -> dict[NamedNode, bool]:
     """Load tidy.ttl into ``graphs.ONTOLOGY`` and shapes.ttl into ``graphs.SHAPES`` where missing or changed.
 
-    Idempotent; returns, per graph, whether it was (re)written. Each write is atomic (``replace_graph``).
+    A graph edited by the user (:func:`is_edited`) is kept unless ``force``. Idempotent; returns, per
+    graph, whether it was (re)written. Each write is atomic (``replace_graph``).
     """
     written: dict[NamedNode, bool] = {}
     for item in (ontology(), shapes()):
-        stale = not is_current(store, item)
+        stale = force or not (is_current(store, item) or is_edited(store, item.graph))
         if stale:
             store.replace_graph(item.graph, item.with_marker())
         written[item.graph] = stale
@@ -103,5 +120,5 @@ def ensure_commonsense(store: Store) -> bool:
     return stale
 
 
-__all__ = ["ensure_ontology", "ensure_commonsense", "commonsense", "is_current", "ontology", "shapes", "packaged",
+__all__ = ["ensure_ontology", "is_edited", "edited_marker", "ensure_commonsense", "commonsense", "is_current", "ontology", "shapes", "packaged",
            "resource_bytes", "PackagedGraph", "ONTOLOGY_FILE", "SHAPES_FILE", "COMMONSENSE_FILE"]

@@ -35,7 +35,7 @@ from pyoxigraph import BlankNode, Literal, NamedNode, RdfFormat, Triple, parse, 
 from kb import bootstrap, graphs
 from kb.errors import TidyKBError, UsageError, ValidationError
 from kb.store import PREFIXES, Store
-from kb.vocab import ID_BASE, NAMESPACE as TIDY
+from kb.vocab import ID_BASE, NAMESPACE as TIDY, tidy
 from reasoner.semantic_map import OPEN_ANGLE, door_iri, furniture_iri, region_iri
 
 ONTOLOGY_IRI = "https://w3id.org/tidykb/ontology"
@@ -366,7 +366,19 @@ def _ensure_ontology(store: Store) -> None:
         bootstrap.ensure_ontology(store)
 
 
+def _mark_edited(store: Store, tbox: list[Triple]) -> list[Triple]:
+    # The edited ontology is the user's now: the content marker (which would make bootstrap "repair" it
+    # back to the packaged file) gives way to tidy:editedFrom, naming the packaged file it started from.
+    bookkeeping = {tidy.contentSha256, tidy.editedFrom}
+    started_from = next((q.triple.object.value for q in store.quads(graphs.ONTOLOGY)
+                         if q.subject == graphs.ONTOLOGY and q.predicate in bookkeeping), bootstrap.ontology().sha256)
+    return [t for t in tbox if not (t.subject == graphs.ONTOLOGY and t.predicate in bookkeeping)] + [
+        bootstrap.edited_marker(graphs.ONTOLOGY, started_from)]
+
+
 def _commit(store: Store, changes: dict[NamedNode, list[Triple]]) -> None:
+    if graphs.ONTOLOGY in changes:
+        changes = {**changes, graphs.ONTOLOGY: _mark_edited(store, changes[graphs.ONTOLOGY])}
     if len(changes) == 1:
         (graph, triples), = changes.items()
         store.replace_graph(graph, triples)
@@ -797,9 +809,9 @@ def export(store: Store, fmt: RdfFormat, *, include_map: bool = False) -> bytes:
     header = NamedNode(ONTOLOGY_IRI)
     rdf_type = NamedNode(_RDF + "type")
     # The bootstrap's content marker is store bookkeeping about the graph, not part of the ontology.
-    marker = bootstrap.ontology().marker.predicate
+    bookkeeping = {tidy.contentSha256, tidy.editedFrom}
     triples = [q.triple for q in store.quads(graphs.ONTOLOGY)
-               if not (q.subject == graphs.ONTOLOGY and q.predicate == marker)]
+               if not (q.subject == graphs.ONTOLOGY and q.predicate in bookkeeping)]
     if not triples:  # a store without an ontology yet: the packaged one (reading writes nothing)
         triples = list(bootstrap.ontology().triples)
     if not any(t.predicate == rdf_type and t.object == NamedNode(_OWL + "Ontology") for t in triples):

@@ -104,12 +104,42 @@ def test_add_class_is_written_and_keeps_every_other_triple(store: Store, mug: ed
     assert Triple(new, NamedNode("http://www.w3.org/2000/01/rdf-schema#subClassOf"), tidy.Cup) in after
     assert Triple(new, NamedNode("http://www.w3.org/2000/01/rdf-schema#subClassOf"), tidy.PortableObject) in after
     # owlready2 rewrote the whole graph: all else is the packaged ontology, blank nodes and all.
-    rest = [t for t in after if t.subject != new]
-    packaged = bootstrap.ontology().with_marker()
-    assert isomorphic(_rdflib(rest), _rdflib(packaged))
+    rest = [t for t in after if t.subject != new and t.predicate != tidy.editedFrom]
+    assert isomorphic(_rdflib(rest), _rdflib(list(bootstrap.ontology().triples)))
+    # The graph is the user's now: marked as edited from the packaged file, no longer as a copy of it.
+    assert Triple(graphs.ONTOLOGY, tidy.editedFrom, Literal(bootstrap.ontology().sha256)) in after
     shown = edit.show(store, "CoffeeMug")
     assert shown.kind == "class" and shown.get("parents") == ("tidy:Cup", "tidy:PortableObject")
     assert shown.get("portable") == ("yes",) and shown.get("label") == ('"coffee mug"@en',)
+
+
+def test_an_edited_ontology_survives_bootstrap_until_reset(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every verb that needs the ontology calls bootstrap.ensure_ontology (map export, plan, explain): it
+    must not "repair" a user's edit back to the packaged file. `tidykb onto reset` is the way back."""
+    from tidykb.cli import main
+
+    monkeypatch.delenv("TIDYKB_STORE", raising=False)
+    location = str(tmp_path / "store")
+    kettle = NamedNode(edit.TIDY + "Kettle")
+    with open_store(location) as s:
+        bootstrap.ensure_ontology(s)
+        edit.add_class(s, "Kettle", ["Cup"])
+        assert bootstrap.is_edited(s, graphs.ONTOLOGY)
+        assert bootstrap.ensure_ontology(s) == {graphs.ONTOLOGY: False, graphs.SHAPES: False}
+        assert any(q.subject == kettle for q in s.quads(graphs.ONTOLOGY))
+        edit.remove(s, "Kettle")  # a second edit keeps the first marker, naming the packaged file
+        markers = [q.object for q in s.quads(graphs.ONTOLOGY) if q.subject == graphs.ONTOLOGY
+                   and q.predicate in (tidy.editedFrom, tidy.contentSha256)]
+        assert markers == [Literal(bootstrap.ontology().sha256)]
+        edit.add_class(s, "Kettle", ["Cup"])
+    capsys.readouterr()
+    assert main(["--store", location, "onto", "reset"]) == 0
+    assert capsys.readouterr().out == "ontology reset to the packaged tidy.ttl (your edits are gone)\n"
+    with open_store(location) as s:
+        assert not bootstrap.is_edited(s, graphs.ONTOLOGY)
+        assert bootstrap.is_current(s, bootstrap.ontology())
+        assert not any(q.subject == kettle for q in s.quads(graphs.ONTOLOGY))
 
 
 def test_add_class_rejected_under_two_disjoint_classes(store: Store) -> None:

@@ -84,6 +84,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("name", metavar="NAME")
     p.set_defaults(func=run_show)
 
+    p = verbs.add_parser("reset", help="go back to the packaged ontology, dropping your class edits",
+                         description="Replace the store's ontology with the packaged tidy.ttl (edits made with "
+                                     "add-class or remove are kept otherwise: nothing else rewrites them).")
+    p.set_defaults(func=run_reset)
+
     p = verbs.add_parser("export", help="export the ontology as Turtle or RDF/XML (opens in Protégé)",
                          description="Write the store's ontology as one OWL document: Turtle (.ttl) or RDF/XML "
                                      "(.owl, .rdf), with an owl:Ontology header, declarations and prefixes.")
@@ -143,6 +148,15 @@ def run_remove(args: argparse.Namespace) -> int:
     with store_from(args) as store:
         result = _api().remove(store, args.name, cascade=args.cascade)
     return _done(result.message)
+
+
+def run_reset(args: argparse.Namespace) -> int:
+    from kb import bootstrap, graphs
+
+    with store_from(args) as store:
+        edited = bootstrap.is_edited(store, graphs.ONTOLOGY)
+        bootstrap.ensure_ontology(store, force=True)
+    return _done("ontology reset to the packaged tidy.ttl" + (" (your edits are gone)" if edited else ""))
 
 
 def run_show(args: argparse.Namespace) -> int:

@@ -253,6 +253,7 @@ def inject_values(text: str, terms: dict[str, NamedNode | Literal]) -> str:
     its value wherever its variable appears. A group whose body is a subquery is left alone (VALUES may not
     precede SELECT there; the subquery's own group gets it). The shorthand forms ``CONSTRUCT WHERE {P}``
     and ``DELETE WHERE {P}`` only allow a template, so they are written out as ``... {P} WHERE {VALUES P}``.
+    An IRI bound to the variable of ``GRAPH ?g`` is also written in place of it there (see below).
     """
     if not terms:
         return text
@@ -286,6 +287,11 @@ def inject_values(text: str, terms: dict[str, NamedNode | Literal]) -> str:
                 pending = False  # their braces hold data or a filter, not the query's group
             previous_word = word
             continue
+        if kind == "var" and previous_word == "GRAPH" and isinstance(terms.get(m.group(0)[1:]), NamedNode):
+            # Also written in place: Oxigraph does not push a VALUES binding into GRAPH ?g, so it would
+            # match the group's first pattern in every graph (every detection has a tidy:x) and then join:
+            # regions.rq took ~1.5 s on a 41-day memory, ~0.02 s with the graph named. Same results.
+            edits.append((m.start(), m.end(), str(terms[m.group(0)[1:]])))
         previous_word = ""
         if kind != "open" or not pending:
             continue

@@ -246,6 +246,21 @@ WHERE { GRAPH ?g { ?x rdfs:label ?old } }""")
     assert 'dish "}"' in values(memory_store, labels, "l") and "plate" not in values(memory_store, labels, "l")
 
 
+def test_a_bound_graph_variable_is_also_written_in(memory_store: Store) -> None:
+    """Oxigraph would not use a VALUES-bound graph in ``GRAPH ?g``: the IRI goes in its place as well."""
+    query = q("# @param g iri: graph\nPREFIX tidy: <%s>\n"
+              "SELECT ?g ?x WHERE { GRAPH ?g { ?x a tidy:Cup } } ORDER BY ?x" % TIDY)
+    bound = query.bind(g=G.value)
+    assert f"GRAPH <{G.value}> {{" in bound and "VALUES (?g)" in bound
+    rows = query.select(memory_store, g=G.value).python_rows()
+    assert [(r["g"], r["x"]) for r in rows] == [(G.value, PREFIXES["tidyid"] + "cup1"),
+                                              (G.value, PREFIXES["tidyid"] + "cup2")]
+    other = NamedNode("https://w3id.org/tidykb/graph/elsewhere")
+    assert query.select(memory_store, g=other).python_rows() == []
+    literal = inject_values("SELECT ?x WHERE { GRAPH ?g { ?x ?p ?o } }", {"g": Literal("not an IRI")})
+    assert "GRAPH ?g" in literal  # only IRIs are written in; a literal leaves the (empty) match to SPARQL
+
+
 def test_no_group_to_bind_into() -> None:
     with pytest.raises(UsageError, match="no WHERE group"):
         inject_values("DESCRIBE <http://example.org/x>", T)

@@ -1,10 +1,10 @@
-"""Robot logs (ROS 2 MCAP) -> episodic memory: one named graph of detection events per log."""
+"""Robot logs (ROS 2 MCAP) -> episodic memory: one named graph of detection and action events per log."""
 from __future__ import annotations
 
 from kb.ingest.ingest import (IngestOptions, IngestReport, LogGraph, build_log_graph, forget, ingest,
-                              ingest_many, log_identity)
+                              ingest_action_log, ingest_many, log_identity)
 from kb.ingest.labels import LabelMap
 from kb.ingest.reader import LogError, LogReader
 
 __all__ = ["IngestOptions", "IngestReport", "LogGraph", "LabelMap", "LogError", "LogReader", "build_log_graph",
-           "forget", "ingest", "ingest_many", "log_identity"]
+           "forget", "ingest", "ingest_action_log", "ingest_many", "log_identity"]

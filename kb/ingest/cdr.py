@@ -6,8 +6,9 @@ builds a Python object per nested message (~0.5 ms per message); it was most of 
 precompiled ``struct`` formats. They are used only for a channel whose schema has exactly the standard
 (Humble) layout of :mod:`kb.ingest.msgdefs` (compared field by field, comments and defaults ignored) and
 a little-endian payload; anything else goes through ``mcap_ros2`` and is converted to the same values by the
-``*_from_ros`` functions, so the rest of ingest sees one representation. ``tests/kb/ingest/test_cdr.py``
-checks both paths agree on every message of real logs.
+``*_from_ros`` functions, so the rest of ingest sees one representation. TF messages, most of a log,
+are read by :class:`TFLayout` once their layout is known (one ``struct`` call for the whole message).
+``tests/kb/ingest/test_cdr.py`` checks both paths agree on every message of real logs.
 
 Values:
   * TF: a list of ``(parent, child, stamp_ns, tx, ty, tz, qx, qy, qz, qw)``
@@ -68,13 +69,19 @@ def _header(b: bytes, p: int) -> tuple[int, str, int]:
     return sec * NS + nsec, frame, p
 
 
+def header_frame(b: bytes) -> str:
+    """The ``header.frame_id`` of a message that starts with a ``std_msgs/Header`` (little endian)."""
+    _check(b)
+    return _header(b, 4)[1]
+
+
 def _check(b: bytes) -> None:
     if len(b) < 4 or b[1] != 1:
         raise ValueError("not a little-endian CDR payload")
 
 
 # -- decoders -------------------------------------------------------------------------------------------------
-def decode_tf(b: bytes) -> list[tuple]:
+def _decode_tf_walk(b: bytes) -> list[tuple]:
     _check(b)
     (n,) = _U32(b, 4)
     p, out = 8, []
@@ -84,6 +91,99 @@ def decode_tf(b: bytes) -> list[tuple]:
         p = _a8(p)
         out.append((parent, child, stamp, *_F64x7(b, p)))
         p += 56
+    return out
+
+
+class TFLayout:
+    """The byte layout of one publisher's TF messages: the same transforms between the same frames, so
+    every field sits at the same offset. Learnt from a message decoded field by field; a later message of
+    the same length whose frame names and counts (read by one ``struct`` call) are the same is read by a
+    second call that returns only its numbers: ``(sec, nanosec, tx, ty, tz, qx, qy, qz, qw)`` per
+    transform. This is how ingest reads most of ``/tf`` (see :meth:`TFBuffer.add_packed`)."""
+
+    __slots__ = ("frames", "_names", "_expected", "_numbers", "size")
+
+    def __init__(self, b: bytes) -> None:
+        names, numbers = ["<2s2xI"], ["<8x"]
+        expected: list = [bytes(b[:2])]
+        p = 8
+        (n,) = _U32(b, 4)
+        expected.append(n)
+        frames = []
+        for _ in range(n):
+            pair = []
+            for is_child in (False, True):
+                q = _a4(p)
+                pad = q - p
+                p = q
+                if not is_child:
+                    names.append(f"{pad + 8}x")
+                    numbers.append(f"{pad}xiI")
+                    p += 8
+                    pad = 0
+                (length,) = _U32(b, p)
+                names.append(f"{pad}xI{length}s")
+                numbers.append(f"{pad + 4 + length}x")
+                raw = bytes(b[p + 4:p + 4 + length])
+                expected += [length, raw]
+                if length < 1 or raw[-1:] != b"\0":
+                    raise ValueError("not a NUL-terminated frame name")
+                pair.append(raw[:-1].decode("utf-8"))
+                p += 4 + length
+            q = _a8(p)
+            names.append(f"{q - p + 56}x")
+            numbers.append(f"{q - p}x7d")
+            p = q + 56
+            frames.append(tuple(pair))
+        name_struct, number_struct = struct.Struct("".join(names)), struct.Struct("".join(numbers))
+        if name_struct.size != len(b) or number_struct.size != len(b):
+            raise ValueError("TF message with trailing bytes")
+        self.frames: tuple[tuple[str, str], ...] = tuple(frames)
+        self._names, self._numbers = name_struct.unpack_from, number_struct.unpack_from
+        self._expected = tuple(expected)
+        self.size = len(b)
+
+    def numbers(self, b: bytes) -> tuple | None:
+        """The message's numbers, or None when it does not have this layout."""
+        if len(b) != self.size or self._names(b) != self._expected:
+            return None
+        return self._numbers(b)
+
+    def samples(self, numbers: tuple) -> list[tuple]:
+        """The :func:`decode_tf` values from :meth:`numbers`."""
+        out = []
+        for i, (parent, child) in enumerate(self.frames):
+            v = numbers[9 * i:9 * i + 9]
+            out.append((parent, child, v[0] * NS + v[1], *v[2:]))
+        return out
+
+
+_TF_LAYOUTS: dict[int, TFLayout] = {}
+
+
+def tf_packed(b: bytes) -> tuple[TFLayout, tuple] | None:
+    """``(layout, numbers)`` for a TF message of a layout seen before (see :class:`TFLayout`), else None."""
+    layout = _TF_LAYOUTS.get(len(b))
+    if layout is None:
+        return None
+    numbers = layout.numbers(b)
+    return None if numbers is None else (layout, numbers)
+
+
+def decode_tf(b: bytes) -> list[tuple]:
+    packed = tf_packed(b)
+    if packed is not None:
+        return packed[0].samples(packed[1])
+    out = _decode_tf_walk(b)
+    try:
+        # Learn the layout only where reading by it gives exactly what the field walk gave.
+        candidate = TFLayout(b)
+        if candidate.samples(candidate.numbers(b) or ()) == out:
+            if len(_TF_LAYOUTS) > 256:
+                _TF_LAYOUTS.clear()
+            _TF_LAYOUTS[len(b)] = candidate
+    except (struct.error, ValueError, UnicodeDecodeError, IndexError):
+        pass
     return out
 
 

@@ -10,15 +10,25 @@ Shape (``<log>`` is the log id, ``<topic>`` the topic without its leading slash)
     tidyid:detection/<log>/<topic>/<i>-<k> a tidy:Detection ;
         tidy:detectedClass tidy:Bottle ; tidy:x 1.2340 ; tidy:y 0.5000 ; tidy:z 0.8000 ;
         tidy:confidence 0.910 ; sosa:resultTime "2024-03-01T08:00:01.250Z"^^xsd:dateTime ;
-        tidy:robot tidyid:robot/<name> ; tidy:robotX .. ; tidy:robotY .. ; tidy:robotYaw .. ;
+        tidy:robotX .. ; tidy:robotY .. ; tidy:robotYaw .. ;
         tidy:inEpisode tidyid:episode/<log>/<n> ;
         prov:wasDerivedFrom tidyid:log/<log>/<topic>/<i> .
     tidyid:log/<log>/<topic>/<i> a tidy:LogMessage ; tidy:inLog tidyid:log/<log> ;
-        tidy:topic "/detections" ; tidy:messageIndex <i> ; tidy:logTime "..."^^xsd:dateTime .
+        tidy:topic "/detections" ; tidy:messageIndex <i> .
     tidyid:log/<log> a tidy:Log ; tidy:logFile "day-01.mcap" ; rdfs:label "<log>" .
     tidyid:episode/<log>/<n> a tidy:Patrol ; rdfs:label "patrol-1" ; prov:startedAtTime .. ;
         prov:endedAtTime .. ; tidy:robot .. ; prov:wasDerivedFrom tidyid:log/<log> .
     tidyid:robot/<name> a tidy:Robot ; rdfs:label "<name>" .
+    tidyid:action/<log>/<n> a tidy:ActionEvent ; rdfs:label "pick bottle_1 counter" ;
+        tidy:actionName "pick" ; tidy:actionArguments "bottle_1 counter" ; tidy:actionIndex <n> ;
+        tidy:outcome "succeeded" ; tidy:outcomeNote ".." ; prov:startedAtTime .. ; prov:endedAtTime .. ;
+        tidy:robot .. ; tidy:startRobotX/Y/Yaw .. ; tidy:endRobotX/Y/Yaw .. ; tidy:inEpisode .. ;
+        prov:wasDerivedFrom tidyid:log/<log>/tidy/actions/<i>, tidyid:log/<log>/tidy/actions/<j> .
+
+The robot of a detection is its episode's (``?d tidy:inEpisode/tidy:robot ?robot``; every detection has an
+episode, the log itself being episode 0), and a message is named by its log, topic and index (its log
+time is in the log): each triple costs ~6 us to write on disk (six index orders), and these two were
+~10% of a memory's triples that no query needs on the detection itself.
 """
 from __future__ import annotations
 
@@ -48,7 +58,8 @@ ENDED = f"<{PREFIXES['prov']}endedAtTime>"
 T = {name: str(getattr(tidy, name)) for name in (
     "Detection", "LogMessage", "Log", "Episode", "Patrol", "TidyTask", "Robot", "detectedClass", "x", "y", "z",
     "confidence", "robot", "robotX", "robotY", "robotYaw", "inEpisode", "inLog", "logFile", "topic",
-    "messageIndex", "logTime")}
+    "messageIndex", "logTime", "ActionEvent", "actionName", "actionArguments", "actionIndex", "outcome",
+    "outcomeNote", "startRobotX", "startRobotY", "startRobotYaw", "endRobotX", "endRobotY", "endRobotYaw")}
 EPISODE_CLASSES = {"patrol": T["Patrol"], "tidy": T["TidyTask"], "task": T["TidyTask"]}
 
 
@@ -91,6 +102,9 @@ class LogIdentity:
     def episode_iri(self, ordinal: int) -> str:
         return f"<{ID}episode/{segment(self.log_id)}/{ordinal}>"
 
+    def action_iri(self, index: int) -> str:
+        return f"<{ID}action/{segment(self.log_id)}/{index}>"
+
 
 def robot_iri(name: str) -> str:
     return f"<{ID}robot/{segment(name)}>"
@@ -121,8 +135,28 @@ class Placed:
     episode: np.ndarray        # int64 ordinal
 
 
-def log_triples(log: LogIdentity, robot: str, placed: Placed, episodes: Iterable[Episode]) -> str:
-    """N-Triples for one log: the log, robot, episodes, messages and detection events."""
+@dataclass
+class Action:
+    """One action of the robot, from its start and end records on an action topic (either may be missing
+    when the log was cut). Poses are map-frame (x, y, yaw); messages are (topic, index on its channel)."""
+
+    index: int
+    name: str
+    args: tuple[str, ...]
+    outcome: str | None
+    note: str
+    start_ns: int | None
+    end_ns: int | None
+    start_pose: tuple[float, float, float] | None
+    end_pose: tuple[float, float, float] | None
+    episode: int
+    messages: list[tuple[str, int]]
+
+
+def log_triples(log: LogIdentity, robot: str, placed: Placed, episodes: Iterable[Episode],
+                actions: Iterable[Action] = ()) -> str:
+    """N-Triples for one log: the log, robot, episodes, messages, detection and action events."""
+    actions = list(actions)
     out: list[str] = []
     add = out.append
     L = log.iri
@@ -130,7 +164,7 @@ def log_triples(log: LogIdentity, robot: str, placed: Placed, episodes: Iterable
         f"{L} {LABEL} {literal(log.log_id)} .")
     R = robot_iri(robot)
     add(f"{R} {RDF_TYPE} {T['Robot']} .\n{R} {LABEL} {literal(robot)} .")
-    used = set(placed.episode.tolist())
+    used = set(placed.episode.tolist()) | {a.episode for a in actions}
     for ep in episodes:
         if ep.ordinal not in used:
             continue
@@ -141,24 +175,69 @@ def log_triples(log: LogIdentity, robot: str, placed: Placed, episodes: Iterable
         if len(times) > 1:
             add(f"{E} {ENDED} {times[1]} .")
     stamps = datetimes(placed.stamp_ns)
-    log_times = datetimes(placed.log_time)
+    # Columns of literal text first (one list comprehension per column is several times cheaper than a
+    # formatting call per value), then one f-string per detection.
+    cols = [[f'"{v:.4f}"{_DOUBLE}' for v in placed.position[:, j].tolist()] for j in range(3)]
+    cols += [[f'"{v:.4f}"{_DOUBLE}' for v in placed.robot_pose[:, j].tolist()] for j in range(3)]
+    conf = [f'"{v:.3f}"{_DOUBLE}' for v in placed.confidence.tolist()]
+    episode_iris = {int(e): log.episode_iri(int(e)) for e in used}
     seen: set[tuple[str, int]] = set()
-    pos, pose, conf = placed.position, placed.robot_pose, placed.confidence
+    px, py, pz, rxs, rys, ryaws = cols
     x, y, z, rx, ry, ryaw = T["x"], T["y"], T["z"], T["robotX"], T["robotY"], T["robotYaw"]
-    for i in range(len(placed.message_index)):
-        index, topic = int(placed.message_index[i]), placed.topic[i]
-        M = log.message_iri(topic, index)
+    p_type, p_cls, p_conf, p_ep = RDF_TYPE, T["detectedClass"], T["confidence"], T["inEpisode"]
+    t_det, t_msg = T["Detection"], T["LogMessage"]
+    p_in_log, p_topic, p_index = T["inLog"], T["topic"], T["messageIndex"]
+    topic_text: dict[str, tuple[str, str]] = {}
+    for i, (index, k, topic, cls, episode) in enumerate(zip(placed.message_index.tolist(), placed.k.tolist(),
+                                                            placed.topic, placed.cls, placed.episode.tolist())):
+        seg = topic_text.get(topic)
+        if seg is None:
+            seg = topic_text[topic] = (segment(topic), literal(topic))
+        M = f"<{ID}log/{segment(log.log_id)}/{seg[0]}/{index}>"
         if (topic, index) not in seen:
             seen.add((topic, index))
-            add(f"{M} {RDF_TYPE} {T['LogMessage']} .\n{M} {T['inLog']} {L} .\n"
-                f"{M} {T['topic']} {literal(topic)} .\n{M} {T['messageIndex']} \"{index}\"{_INT} .\n"
-                f"{M} {T['logTime']} {log_times[i]} .")
-        D = log.detection_iri(topic, index, int(placed.k[i]))
-        add(f"{D} {RDF_TYPE} {T['Detection']} .\n{D} {T['detectedClass']} <{placed.cls[i]}> .\n"
-            f"{D} {x} {dbl(pos[i, 0])} .\n{D} {y} {dbl(pos[i, 1])} .\n{D} {z} {dbl(pos[i, 2])} .\n"
-            f"{D} {T['confidence']} {dbl(conf[i], 3)} .\n{D} {RESULT_TIME} {stamps[i]} .\n"
-            f"{D} {T['robot']} {R} .\n{D} {rx} {dbl(pose[i, 0])} .\n{D} {ry} {dbl(pose[i, 1])} .\n"
-            f"{D} {ryaw} {dbl(pose[i, 2])} .\n{D} {T['inEpisode']} {log.episode_iri(int(placed.episode[i]))} .\n"
+            add(f"{M} {p_type} {t_msg} .\n{M} {p_in_log} {L} .\n{M} {p_topic} {seg[1]} .\n"
+                f"{M} {p_index} \"{index}\"{_INT} .")
+        D = f"<{ID}detection/{segment(log.log_id)}/{seg[0]}/{index}-{k}>"
+        add(f"{D} {p_type} {t_det} .\n{D} {p_cls} <{cls}> .\n"
+            f"{D} {x} {px[i]} .\n{D} {y} {py[i]} .\n{D} {z} {pz[i]} .\n"
+            f"{D} {p_conf} {conf[i]} .\n{D} {RESULT_TIME} {stamps[i]} .\n"
+            f"{D} {rx} {rxs[i]} .\n{D} {ry} {rys[i]} .\n"
+            f"{D} {ryaw} {ryaws[i]} .\n{D} {p_ep} {episode_iris[episode]} .\n"
             f"{D} {DERIVED_FROM} {M} .")
+    if actions:
+        add(_action_text(log, R, actions, seen))
     add("")
+    return "\n".join(out)
+
+
+def _action_text(log: LogIdentity, robot_iri_: str, actions: list[Action], seen: set[tuple[str, int]]) -> str:
+    out: list[str] = []
+    add = out.append
+    L = log.iri
+    for a in actions:
+        A = log.action_iri(a.index)
+        label = " ".join((a.name, *a.args))
+        add(f"{A} {RDF_TYPE} {T['ActionEvent']} .\n{A} {LABEL} {literal(label)} .\n"
+            f"{A} {T['actionName']} {literal(a.name)} .\n{A} {T['actionArguments']} {literal(' '.join(a.args))} .\n"
+            f"{A} {T['actionIndex']} \"{a.index}\"{_INT} .\n{A} {T['robot']} {robot_iri_} .\n"
+            f"{A} {T['inEpisode']} {log.episode_iri(a.episode)} .")
+        if a.outcome is not None:
+            add(f"{A} {T['outcome']} {literal(a.outcome)} .")
+        if a.note:
+            add(f"{A} {T['outcomeNote']} {literal(a.note)} .")
+        for stamp, pred in ((a.start_ns, STARTED), (a.end_ns, ENDED)):
+            if stamp is not None:
+                add(f"{A} {pred} {datetimes(np.array([stamp]))[0]} .")
+        for pose, names in ((a.start_pose, ("startRobotX", "startRobotY", "startRobotYaw")),
+                            (a.end_pose, ("endRobotX", "endRobotY", "endRobotYaw"))):
+            if pose is not None:
+                add("\n".join(f"{A} {T[n]} {dbl(v)} ." for n, v in zip(names, pose)))
+        for topic, index in a.messages:
+            M = log.message_iri(topic, index)
+            add(f"{A} {DERIVED_FROM} {M} .")
+            if (topic, index) not in seen:
+                seen.add((topic, index))
+                add(f"{M} {RDF_TYPE} {T['LogMessage']} .\n{M} {T['inLog']} {L} .\n{M} {T['topic']} {literal(topic)} .\n"
+                    f"{M} {T['messageIndex']} \"{index}\"{_INT} .")
     return "\n".join(out)

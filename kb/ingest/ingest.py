@@ -1,20 +1,39 @@
-"""Ingest one robot log into episodic memory: read, place every detection in the map frame, write one graph.
+"""Ingest robot logs into episodic memory: read, place every detection in the map frame, write one graph.
 
-The whole log is read and turned into triples before anything is written; the graph is then published
-with ``store.replace_graph`` in one transaction. So a log that is refused leaves the store unchanged,
-and ingesting the same log again replaces its graph with an isomorphic one.
+Each log becomes one named graph ``episodic/<log id>``: detection events (a patrol log), action events
+(the executor's action log, ``/tidy/actions``), or both, with their episodes, log messages and robot.
+The whole log is read and turned into N-Triples text before anything is written, so a refused log (a
+:class:`~kb.ingest.reader.LogError`, or a SHACL sample that fails) leaves the store unchanged, and
+ingesting the same log again gives an isomorphic graph (IRIs come from the log's identity, topics and
+message indices; there are no blank nodes).
 
-Topics are routed by message type (real bags name topics differently), except ``std_msgs/String`` which
-is an episode marker only on a topic named like ``/episode`` or ``/patrol``. A topic that is not routed
-is skipped and counted, as is any detection that cannot be placed, with its reason.
+Writing. A log whose graph is already in the store (a re-ingest) is published through a staging graph
+and one DROP/ADD update, one transaction. A log whose graph is new is bulk-loaded straight into place
+(``Store.write_ntriples``: pyoxigraph's ``bulk_load`` on disk), which is several times faster but is not
+a transaction: if the load fails, the graphs it was loading are dropped again, so the store is as before;
+but a process killed (kill -9, power loss) in the middle of a load can leave a new graph half written,
+with nothing in the store saying so; ingesting the log again replaces it with the whole graph. The
+trade-off is taken because the bulk load is most of what makes a 41-day memory fast to ingest (on
+disk ~4x faster than a transactional load, see benchmarks/ingest.py); a caller that needs crash safety
+for a new log can write it into the store with ``Store.replace_graph`` instead (staged, one transaction).
+
+Several logs (:func:`ingest_many`) are read in the calling thread and written in batches by two writer
+threads, which pyoxigraph lets run in parallel (it releases the GIL); each log stays all-or-nothing.
+
+Topics are routed by message type (real bags name topics differently), except ``std_msgs/String``, which
+is an action record on a topic named like ``/tidy/actions`` and an episode marker on one named like
+``/episode`` or ``/patrol``. A topic that is not routed is skipped and counted, as is any detection that
+cannot be placed, with its reason.
 """
 from __future__ import annotations
 
 import json
 import os
+import struct
 import time
 from collections import Counter, deque
-from dataclasses import dataclass, field
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field, replace
 from hashlib import sha256
 from pathlib import Path
 
@@ -22,12 +41,13 @@ import numpy as np
 from pyoxigraph import NamedNode, RdfFormat, parse
 
 from kb import graphs
+from kb.ingest import cdr
 from kb.ingest import depth as depthmod
-from kb.ingest.events import Episode, LogIdentity, Placed, log_triples
+from kb.ingest.events import Action, Episode, LogIdentity, Placed, log_triples
 from kb.ingest.labels import LabelMap
 from kb.ingest.reader import LogReader, ReadReport
 from kb.ingest.tf_buffer import NS, TFBuffer, TransformError, yaw_of
-from kb.errors import InputError
+from kb.errors import InputError, UsageError
 from kb.store import Store
 
 # Reasons a detection is not placed (keys of IngestReport.dropped).
@@ -72,6 +92,7 @@ class IngestReport:
     unknown_labels: Counter = field(default_factory=Counter)
     unknown_topics: Counter = field(default_factory=Counter)
     episodes: int = 0
+    actions: int = 0
     triples: int = 0
     read: ReadReport = field(default_factory=ReadReport)
     seconds: float = 0.0
@@ -83,8 +104,9 @@ class IngestReport:
 
     def summary(self) -> str:
         drops = ", ".join(f"{n} {why}" for why, n in sorted(self.dropped.items())) or "none"
-        line = (f"{self.path}: {self.placed} of {self.detections} detections placed "
-                f"({self.messages} messages, {self.triples} triples; dropped: {drops})")
+        line = (f"{self.path}: {self.placed} of {self.detections} detections placed"
+                + (f", {self.actions} actions" if self.actions else "")
+                + f" ({self.messages} messages, {self.triples} triples; dropped: {drops})")
         if self.unknown_labels:
             line += "; unknown labels: " + ", ".join(f"{k} x{n}" for k, n in self.unknown_labels.most_common())
         if self.unknown_topics:
@@ -114,8 +136,8 @@ def log_identity(path: str | os.PathLike[str], start_ns: int | None) -> LogIdent
 
 
 # -- routing ------------------------------------------------------------------------------------------------
-TF, TF_STATIC, CAMERA_INFO, DEPTH, DET2D, DET3D, EPISODE, IGNORED = (
-    "tf", "tf_static", "camera_info", "image", "det2d", "det3d", "episode", "ignored")
+TF, TF_STATIC, CAMERA_INFO, DEPTH, DET2D, DET3D, EPISODE, ACTION, IGNORED = (
+    "tf", "tf_static", "camera_info", "image", "det2d", "det3d", "episode", "action", "ignored")
 _BY_TYPE = {
     "tf2_msgs/msg/TFMessage": TF,
     "sensor_msgs/msg/CameraInfo": CAMERA_INFO,
@@ -134,6 +156,8 @@ def route(topic: str, msg_type: str) -> str | None:
         return TF_STATIC
     if kind is None and msg_type in ("std_msgs/msg/String", "std_msgs/String"):
         name = topic.lower()
+        if "action" in name:  # the executor's action log (/tidy/actions): one JSON record per start and end
+            return ACTION
         return EPISODE if ("episode" in name or "patrol" in name) else None
     return kind
 
@@ -205,6 +229,7 @@ def build_log_graph(path: str | os.PathLike[str], labels: LabelMap,
     depth_images: dict[str, deque] = {}
     pending: list[_Pending2D] = []
     markers: list[tuple[int, dict]] = []
+    action_records: list[tuple[int, str, int, dict]] = []
     found = _Collector()
     routes: dict[int, str | None] = {}
     class_of: dict[str, str | None] = {}
@@ -242,6 +267,22 @@ def build_log_graph(path: str | os.PathLike[str], labels: LabelMap,
             continue
         if kind == IGNORED:
             continue
+        if kind == TF and msg.data[1:2] == b"\x01":
+            packed = cdr.tf_packed(msg.data)  # most /tf messages: one struct call, no per-sample objects
+            if packed is not None:
+                try:
+                    tf.add_packed(*packed)
+                except ValueError as err:
+                    reader._fail(f"message {msg.index} on {msg.topic}: {err}", msg.offset, lost=1)
+                continue
+        if kind == CAMERA_INFO and cam_info and msg.data[1:2] == b"\x01":
+            # Only a frame's first CameraInfo is used: read the frame name and skip the rest, as the
+            # messages of topics ingest does not need are not decoded either.
+            try:
+                if cdr.header_frame(msg.data).lstrip("/") in cam_info:
+                    continue
+            except (struct.error, UnicodeDecodeError):
+                pass  # decoded below, which reports it
         decoded = reader.values(msg)
         if decoded is None:  # recover mode: counted as lost by the reader
             continue
@@ -301,25 +342,37 @@ def build_log_graph(path: str | os.PathLike[str], labels: LabelMap,
                     pending.append(p)
         elif kind == EPISODE:
             markers.append((msg.log_time, _parse_marker(decoded)))
+        elif kind == ACTION:
+            record, why = _parse_action(decoded)
+            if record is None:
+                reader._fail(f"message {msg.index} on {msg.topic} is not an action record ({why})", msg.offset,
+                             lost=1)
+                reader.report.messages -= 1  # recover mode: counted as lost, not kept
+            else:
+                action_records.append((msg.log_time, msg.topic, msg.channel_index, record))
     report.dropped[NO_DEPTH_IMAGE] += len(pending)
 
     episodes = _episodes(markers, reader.start_time or 0)
     if robot is None:
-        robot = next((str(m["robot"]) for _, m in markers if m.get("robot")), None) or "robot"
+        robot = next((str(m["robot"]) for _, m in markers if m.get("robot")), None) or next(
+            (str(r["robot"]) for *_, r in action_records if r.get("robot")), None) or "robot"
     report.messages = reader.report.messages
     report.read = reader.report
     identity = log_identity(path, reader.first_time)
     report.log_id = identity.log_id
     graph = graphs.episodic(identity.log_id)
     report.graph = graph.value
+    actions = _actions(action_records, tf, options, reader, episodes, Path(path).stem)
     placed = _place(found, tf, options, report, episodes)
     report.placed = len(placed.message_index)
-    report.episodes = len(set(placed.episode.tolist()))
-    text = log_triples(identity, robot, placed, episodes)
-    report.triples = text.count("\n")
+    report.actions = len(actions)
+    report.episodes = len(set(placed.episode.tolist()) | {a.episode for a in actions})
+    text = log_triples(identity, robot, placed, episodes, actions)
+    data = text.encode("utf-8")
+    report.triples = data.count(b"\n")  # one triple per line
     report.dropped = Counter({k: v for k, v in report.dropped.items() if v})
     report.seconds = time.perf_counter() - started
-    return LogGraph(graph, text.encode("utf-8"), report)
+    return LogGraph(graph, data, report)
 
 
 _STARTS = {"start": "patrol", "patrol_start": "patrol", "episode_start": "patrol", "task_start": "tidy",
@@ -345,6 +398,101 @@ def _episodes(markers: list[tuple[int, dict]], log_start: int) -> list[Episode]:
                     f"episode {len(episodes)}")
         episodes.append(Episode(len(episodes), stamp, None, name, str(m.get("kind", _STARTS[event]))))
     return episodes
+
+
+_ACTION_EVENTS = {"action_start": "start", "start": "start", "action_end": "end", "end": "end"}
+
+
+def _parse_action(text: str) -> tuple[dict | None, str]:
+    """An action record (``{"event": "action_start"|"action_end", "action": name, ...}``), or None and why not."""
+    try:
+        value = json.loads(text)
+    except ValueError as err:
+        return None, f"not JSON: {err}"
+    if not isinstance(value, dict):
+        return None, "not a JSON object"
+    if _ACTION_EVENTS.get(str(value.get("event", "")).lower()) is None:
+        return None, f"event {value.get('event')!r} is neither action_start nor action_end"
+    if not isinstance(value.get("action"), str) or not value["action"]:
+        return None, "no action name"
+    args = value.get("args", [])
+    if not isinstance(args, list) or not all(isinstance(a, (str, int, float)) for a in args):
+        return None, "args is not a list of names"
+    index = value.get("index")
+    if index is not None and (not isinstance(index, int) or isinstance(index, bool) or index < 0):
+        return None, f"index {index!r} is not an integer >= 0"
+    return value, ""
+
+
+def _actions(records: list[tuple[int, str, int, dict]], tf: TFBuffer, options: IngestOptions,
+             reader: LogReader, episodes: list[Episode], name: str) -> list[Action]:
+    """Pair each action's start and end records (by their ``index``, else in order), with the robot's pose
+    at each from TF (else the record's ``base``). An action whose end never came (the log was cut) has no
+    outcome and no end; an end without its start has no start. Episode 0 of an action log without
+    episode markers becomes a tidy task spanning its actions."""
+    if not records:
+        return []
+    by_index: dict[int, dict] = {}
+    order: list[int] = []
+    open_by_name: dict[str, int] = {}
+    for log_time, topic, channel_index, rec in records:
+        phase = _ACTION_EVENTS[str(rec["event"]).lower()]
+        t_ns = rec.get("t_ns") if isinstance(rec.get("t_ns"), int) else log_time
+        index = rec.get("index")
+        if index is None:  # no index: a start opens a new action, an end closes the open one of its name
+            index = open_by_name.pop(rec["action"], None) if phase == "end" else None
+            if index is None:
+                index = max(by_index, default=-1) + 1
+            if phase == "start":
+                open_by_name[rec["action"]] = index
+        entry = by_index.get(index)
+        if entry is None:
+            entry = by_index[index] = {"name": rec["action"], "args": tuple(str(a) for a in rec.get("args", [])),
+                                       "start": None, "end": None, "messages": []}
+            order.append(index)
+        if entry[phase] is not None or entry["name"] != rec["action"]:
+            reader._fail(f"record {channel_index} on {topic} is a second action_{phase} of action {index}", None,
+                         lost=1)
+            reader.report.messages -= 1
+            continue
+        entry[phase] = (t_ns, rec)
+        entry["messages"].append((topic, channel_index))
+    stamps = sorted({e[p][0] for e in by_index.values() for p in ("start", "end") if e[p] is not None})
+    pose_at: dict[int, tuple[float, float, float]] = {}
+    if stamps:
+        try:
+            R, t, ok = tf.lookup_many(options.map_frame, options.base_frame, np.asarray(stamps, dtype=np.int64))
+            yaw = yaw_of(R)
+            pose_at = {s: (float(t[i, 0]), float(t[i, 1]), float(yaw[i])) for i, s in enumerate(stamps) if ok[i]}
+        except TransformError:
+            pass
+
+    def pose(phase: tuple[int, dict] | None) -> tuple[float, float, float] | None:
+        if phase is None:
+            return None
+        if phase[0] in pose_at:
+            return pose_at[phase[0]]
+        base = phase[1].get("base")
+        if isinstance(base, list) and len(base) == 3 and all(isinstance(v, (int, float)) for v in base):
+            return (float(base[0]), float(base[1]), float(base[2]))
+        return None
+
+    times = [e[p][0] for e in by_index.values() for p in ("start", "end") if e[p] is not None]
+    if len(episodes) == 1 and times:
+        episodes[0] = Episode(0, min(times), max(times), name, "tidy")
+    starts = np.array([e.start_ns for e in episodes], dtype=np.int64)
+    out = []
+    for index in order:
+        e = by_index[index]
+        start, end = e["start"], e["end"]
+        when = (start or end)[0]
+        outcome = end[1].get("outcome") if end is not None else None
+        note = end[1].get("note") if end is not None else ""
+        out.append(Action(index, e["name"], e["args"], None if outcome is None else str(outcome),
+                          "" if not note else str(note), None if start is None else start[0],
+                          None if end is None else end[0], pose(start), pose(end),
+                          max(int(np.searchsorted(starts, when, side="right")) - 1, 0), e["messages"]))
+    return out
 
 
 def _place(found: _Collector, tf: TFBuffer, options: IngestOptions, report: IngestReport,
@@ -386,77 +534,136 @@ def _place(found: _Collector, tf: TFBuffer, options: IngestOptions, report: Inge
 # -- writing --------------------------------------------------------------------------------------------------
 def ingest(store: Store, path: str | os.PathLike[str], options: IngestOptions = IngestOptions(),
            labels: LabelMap | None = None) -> IngestReport:
-    """Ingest one log: its graph is replaced in one transaction, or (on error) the store is untouched."""
+    """Ingest one log, all or nothing: on error the store is untouched (see the module docstring for how a
+    new graph is written). Raises :class:`~kb.ingest.reader.LogError` (or another ``InputError``)."""
     result = ingest_many(store, [path], options, labels)[0]
     if isinstance(result, Exception):
         raise result
     return result
 
 
-# Logs written per store call: a few calls for a 41-day memory, so that the store writes one batch (in a
-# thread: pyoxigraph releases the GIL while loading) while the next batch is read; and well below
-# pyoxigraph's bulk-load batch (1M quads), so each call is one ingestion of index files.
-_BATCH_TRIPLES = 80_000
+def ingest_action_log(store: Store, path: str | os.PathLike[str], *, robot: str | None = None,
+                      options: IngestOptions = IngestOptions()) -> IngestReport:
+    """Ingest an action log (``reasoner.execution.action_log.ActionLog``: ``/tidy/actions`` JSON records
+    and ``/tf``) into episodic memory: one ``tidy:ActionEvent`` per action in the log's own graph
+    ``episodic/<log id>`` (``report.graph``), replaced whole on a re-ingest, the store untouched when the
+    log is refused (:class:`~kb.ingest.reader.LogError`). ``robot`` names the robot (default: the
+    records' ``robot``, else ``robot``). The same as :func:`ingest`, which reads action topics in any
+    log; this one needs no detector labels in the store."""
+    if robot is not None:
+        options = replace(options, robot=robot)
+    try:
+        labels = LabelMap.from_store(store)
+    except UsageError:  # no ontology labels: fine for a log of actions only
+        labels = LabelMap({})
+    return ingest(store, path, options, labels)
 
 
-def ingest_many(store: Store, paths: list, options: IngestOptions = IngestOptions(),
-                labels: LabelMap | None = None) -> list[IngestReport | InputError]:
+# Logs written per store call, and how many such writes run at once. The on-disk write (pyoxigraph's
+# bulk load: sorting six index orders and writing them as RocksDB files) costs ~7 us of CPU per triple
+# and releases the GIL, so two writes in threads use both cores while the main thread reads the next
+# logs. ~40k triples (8 days of the simulated home) per write keeps the last write, the one nothing
+# overlaps, short; much smaller writes cost more in total (RocksDB compacts the many small files).
+_BATCH_TRIPLES = 40_000
+_WRITERS = 2
+
+Progress = Callable[[int, "IngestReport | InputError"], None]
+
+
+def ingest_many(store: Store, paths: Iterable[str | os.PathLike[str]], options: IngestOptions = IngestOptions(),
+                labels: LabelMap | None = None, *, progress: Progress | None = None
+                ) -> list[IngestReport | InputError]:
     """Ingest several logs, each all-or-nothing: a log that cannot be read (or whose sample fails SHACL) is
-    returned as its error, not written, and does not stop the others. Logs are read and turned into text,
-    then written in few store calls (one per ~80k triples, overlapping with reading the next logs), which
-    is where the speed of a batch comes from (see benchmarks/ingest.py). A store failure raises; the logs
-    of the failed call are not written, those of earlier calls are.
+    returned as its error, not written, and does not stop the others. Logs are read and turned into text
+    in this thread, and written in batches of ~40k triples by two writer threads, overlapping with the
+    reading (see benchmarks/ingest.py). ``progress(i, result)`` is called once per log, in this thread,
+    when its outcome is final (refused, or written). A store failure raises; the logs of the failed write
+    are not written, those of other writes may be.
     """
     from concurrent.futures import Future, ThreadPoolExecutor
 
-    labels = labels or LabelMap.from_store(store)
-    results: list[IngestReport | InputError] = []
-    batch: list[tuple[int, LogGraph]] = []
-    size = 0
-    pending: Future | None = None
-    with ThreadPoolExecutor(max_workers=1) as writer:
-        def flush() -> None:
-            nonlocal pending, batch, size
-            good = _checked(batch, options, paths, results)
-            if pending is not None:
-                pending.result()  # one write at a time, in order; its error raises here
-                pending = None
-            if good:
-                pending = writer.submit(_write, store, good)
-            batch, size = [], 0
+    paths = list(paths)
+    labels = labels if labels is not None else LabelMap.from_store(store)
+    results: list = [None] * len(paths)
+    quota = sample_quota(options.validate_sample, len(paths))
+    in_flight: deque[tuple[Future, list[int], set[NamedNode]]] = deque()
+    # Parallel writes pay off where the store works in this process; a server gets one request at a time.
+    writers = _WRITERS if store.backend in ("oxigraph", "memory") else 1
 
-        for i, path in enumerate(paths):
-            try:
-                built = build_log_graph(path, labels, options)
-            except InputError as err:
-                results.append(err)
-                continue
-            results.append(built.report)
-            batch.append((i, built))
-            size += built.report.triples
-            if size >= _BATCH_TRIPLES:
-                flush()
-        flush()
-        if pending is not None:
-            pending.result()
+    def report(i: int) -> None:
+        if progress is not None:
+            progress(i, results[i])
+
+    def wait_oldest() -> None:
+        future, done, _ = in_flight.popleft()
+        future.result()  # a store failure raises here
+        for i in done:
+            report(i)
+
+    with ThreadPoolExecutor(max_workers=writers, thread_name_prefix="tidykb-ingest") as pool:
+        def flush(batch: list[tuple[int, LogGraph]]) -> None:
+            good = _checked(batch, quota, paths, results)
+            for i, _ in batch:
+                if isinstance(results[i], InputError):
+                    report(i)
+            if not good:
+                return
+            graphs_ = {b.graph for _, b in good}
+            # The same log twice (a file and its folder): its writes must not overlap.
+            while in_flight and (len(in_flight) >= writers or any(graphs_ & g for _, _, g in in_flight)):
+                wait_oldest()
+            in_flight.append((pool.submit(_write, store, [b for _, b in good]), [i for i, _ in good], graphs_))
+
+        try:
+            batch: list[tuple[int, LogGraph]] = []
+            size = 0
+            for i, path in enumerate(paths):
+                try:
+                    built = build_log_graph(path, labels, options)
+                except InputError as err:
+                    results[i] = err
+                    report(i)
+                    continue
+                results[i] = built.report
+                batch.append((i, built))
+                size += built.report.triples
+                if size >= _BATCH_TRIPLES:
+                    flush(batch)
+                    batch, size = [], 0
+            flush(batch)
+            while in_flight:
+                wait_oldest()
+        except BaseException:
+            for future, _, _ in in_flight:  # let running writes end (or fail) before returning
+                future.exception()
+            raise
     return results
 
 
-def _checked(batch: list[tuple[int, LogGraph]], options: IngestOptions, paths: list,
-             results: list) -> list[LogGraph]:
+def sample_quota(n: int, logs: int) -> list[int]:
+    """Detections to SHACL-validate per log: ``n`` in all, spread evenly over the logs (each log gets
+    ``n // logs`` or one more; with more logs than ``n``, every ``logs / n``-th log gets one). The check is
+    of the generator, one code path for every log, and pyshacl costs ~5 ms per detection."""
+    if n <= 0 or logs <= 0:
+        return [0] * max(logs, 0)
+    return [(i + 1) * n // logs - i * n // logs for i in range(logs)]
+
+
+def _checked(batch: list[tuple[int, LogGraph]], quota: list[int], paths: list,
+             results: list) -> list[tuple[int, LogGraph]]:
     """The logs of a batch whose SHACL sample conforms; the others become their error in ``results``."""
-    if not options.validate_sample or not batch:
-        return [b for _, b in batch]
+    sampled = [(i, b) for i, b in batch if quota[i] > 0]
+    if not sampled:
+        return list(batch)
     started = time.perf_counter()
-    # The sample is for the whole call (``validate_sample`` detections over all its logs, at least one
-    # per log), so a batch of many logs costs no more pyshacl time than one log did.
-    per_log = max(1, -(-options.validate_sample // len(paths)))
-    failed = dict(_validate_samples([b for _, b in batch], per_log * len(batch),
-                                    [str(paths[i]) for i, _ in batch]))
-    for j, err in failed.items():
-        results[batch[j][0]] = err
-    good = [b for j, (_, b) in enumerate(batch) if j not in failed]
-    for b in good:
+    failed = set()
+    for j, err in _validate_samples([b for _, b in sampled], [quota[i] for i, _ in sampled],
+                                    [str(paths[i]) for i, _ in sampled]):
+        i = sampled[j][0]
+        results[i] = err
+        failed.add(i)
+    good = [(i, b) for i, b in batch if i not in failed]
+    for _, b in good:
         b.report.seconds += (time.perf_counter() - started) / len(good)
     return good
 
@@ -469,14 +676,14 @@ def _write(store: Store, batch: list[LogGraph]) -> None:
         b.report.seconds += share
 
 
-def _validate_samples(built: list[LogGraph], n: int, paths: list[str]) -> list[tuple[int, InputError]]:
-    """SHACL on a sample of each log: all samples in one pyshacl run (its fixed cost dominates a small
-    sample); only when that finds a violation is each log checked alone, to name the culprits."""
+def _validate_samples(built: list[LogGraph], counts: list[int], paths: list[str]) -> list[tuple[int, InputError]]:
+    """SHACL on a sample of each log (``counts[i]`` detections of log i): all samples in one pyshacl run
+    (its fixed cost dominates a small sample); only when that finds a violation is each log checked alone,
+    to name the culprits."""
     from kb.errors import ValidationError
     from kb.validation import require_valid
 
-    per_log = max(1, -(-n // len(built)))  # ceil: the batch sees at least n detections, each log >= 1
-    samples = [sample_text(b.ntriples, per_log) for b in built]
+    samples = [sample_text(b.ntriples, n) for b, n in zip(built, counts)]
     try:
         require_valid(list(parse(b"".join(samples), format=RdfFormat.N_TRIPLES)), what="logs (sample)")
         return []
@@ -492,23 +699,25 @@ def _validate_samples(built: list[LogGraph], n: int, paths: list[str]) -> list[t
 
 
 _DETECTION_TYPE = b" <http://www.w3.org/1999/02/22-rdf-syntax-ns#type> <https://w3id.org/tidykb/ontology#Detection> ."
+_ACTION_TYPE = b" <http://www.w3.org/1999/02/22-rdf-syntax-ns#type> <https://w3id.org/tidykb/ontology#ActionEvent> ."
 
 
 def sample_text(ntriples: bytes, n: int) -> bytes:
-    """The lines of ``n`` detections spread over the log, plus those of every node they point to, and of
-    the nodes those point to (a message's log), from the log's N-Triples text (one triple per line)."""
+    """The lines of ``n`` events (detections, actions) spread over the log, plus those of every node they
+    point to, and of the nodes those point to (a message's log), from the log's N-Triples text (one triple
+    per line)."""
     lines = ntriples.split(b"\n")
     by_subject: dict[bytes, list[bytes]] = {}
-    detections = []
+    events = []
     for line in lines:
         if not line:
             continue
         subject = line[:line.index(b" ")]
         by_subject.setdefault(subject, []).append(line)
-        if line.endswith(_DETECTION_TYPE):
-            detections.append(subject)
-    step = max(1, len(detections) // n) if n else 1
-    keep = dict.fromkeys(detections[::step][:n])
+        if line.endswith(_DETECTION_TYPE) or line.endswith(_ACTION_TYPE):
+            events.append(subject)
+    step = max(1, len(events) // n) if n else 1
+    keep = dict.fromkeys(events[::step][:n])
     for _ in range(2):
         for subject in list(keep):
             for line in by_subject.get(subject, ()):

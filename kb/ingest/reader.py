@@ -12,22 +12,27 @@ indices after it stay those of the intact file), and drops undecodable or out-of
 messages of untyped topics.
 
 The records are parsed here rather than through ``mcap.reader`` because errors must carry offsets and a
-bad chunk must be skippable; the record classes and the chunk decompression are mcap's own.
+bad chunk must be skippable, and for speed: the file is memory-mapped and record heads and the messages
+inside chunks are read with ``struct`` in place (mcap's stream reader makes a Python call per field,
+which was a third of ingest time); the other record classes are mcap's own. Message indexes are parsed
+only to count the messages of a skipped chunk (the data-section CRC covers them anyway).
 """
 from __future__ import annotations
 
 import io
+import mmap
 import os
 import struct
+import zlib
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import EndOfFile, McapError
 from mcap.opcode import Opcode
 from mcap.records import Channel, Chunk, DataEnd, Footer, Header, Message, MessageIndex, Schema
-from mcap.stream_reader import CRCValidationError, breakup_chunk
+from mcap.stream_reader import CRCValidationError
 from mcap_ros2.decoder import DecoderFactory
 
 from kb.errors import InputError
@@ -44,10 +49,10 @@ class LogError(InputError):
         super().__init__(problem if offset is None else f"{problem} at offset {offset}", source=path)
 
 
-@dataclass(frozen=True)
-class LogMessage:
+class LogMessage(NamedTuple):
     """One message record, undecoded. ``index`` is its position among all the log's messages (file order),
-    ``channel_index`` its position among its channel's messages (``tidy:messageIndex``)."""
+    ``channel_index`` its position among its channel's messages (``tidy:messageIndex``). A tuple rather
+    than a dataclass: a 41-day memory makes ~50k of them, and a frozen dataclass costs ~3x to build."""
 
     index: int
     channel_index: int
@@ -94,6 +99,7 @@ class LogReader:
         self._channel_counts: dict[int, int] = {}
         self._channel_last: dict[int, int] = {}
         self._untyped_reported: set[int] = set()
+        self._typed: dict[int, tuple[str, str]] = {}  # channel id -> (topic, type), once both are known
 
     @property
     def end_time(self) -> int | None:
@@ -115,20 +121,19 @@ class LogReader:
         size = os.path.getsize(self.path)
         if size == 0:
             raise LogError(self.path, "empty file (0 bytes), not an MCAP log")
-        with open(self.path, "rb") as fh:
-            stream = ReadDataStream(fh, calculate_crc=True)
-            magic = stream.read(min(len(MAGIC), size))
-            if magic != MAGIC:
+        with open(self.path, "rb") as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as buf:
+            if buf[:len(MAGIC)] != MAGIC:
                 raise LogError(self.path, "not an MCAP file (bad magic bytes)", 0)
-            yield from self._records(stream, size)
+            yield from self._records(buf, size)
 
-    def _records(self, stream: ReadDataStream, size: int) -> Iterator[LogMessage]:
+    def _records(self, buf: mmap.mmap, size: int) -> Iterator[LogMessage]:
+        """Top-level records, parsed in place (struct on the mapped file; mcap's stream reader costs a
+        Python call per field). The data-section CRC is computed over the bytes before ``DataEnd``."""
         skipping_chunk_at: int | None = None
         counted_skip = False
         first = True
+        offset = len(MAGIC)
         while True:
-            offset = stream.count
-            crc_before = stream.checksum()
             if offset >= size:
                 self._fail("truncated: the file ends before the MCAP footer", offset, uncountable=True)
                 return
@@ -136,30 +141,35 @@ class LogReader:
                 self._fail("truncated inside a record header", offset, bytes_lost=size - offset,
                            uncountable=True)
                 return
-            opcode, length = stream.read1(), stream.read8()
-            if length > size - stream.count:
+            opcode, length = _RECORD_HEAD(buf, offset)
+            body_at = offset + 9
+            if length > size - body_at:
                 name = _opcode_name(opcode)
-                left = size - stream.count
+                left = size - body_at
                 self._fail(f"truncated: {name} record of {length} bytes runs past the end of the file "
                            f"({left} bytes left)", offset, bytes_lost=size - offset, uncountable=True)
                 if opcode == Opcode.CHUNK and left > 0:
                     # Recover mode: the chunk's head decompresses; keep its complete messages.
-                    yield from self._salvage_chunk(stream.read(left), offset)
+                    yield from self._salvage_chunk(buf[body_at:size], offset)
                 return
-            body = stream.read(length) if length else b""
+            here, offset = offset, body_at + length
             if first:
                 first = False
                 if opcode != Opcode.HEADER:
                     raise LogError(self.path, f"not an MCAP file (first record is {_opcode_name(opcode)}, "
-                                              "not a Header)", offset)
+                                              "not a Header)", here)
             if skipping_chunk_at is not None and opcode != Opcode.MESSAGE_INDEX:
                 # A log written without message indexes cannot say how much the chunk held.
                 self.report.lost_unknown |= not counted_skip
                 skipping_chunk_at = None
+            if opcode == Opcode.MESSAGE_INDEX and skipping_chunk_at is None:
+                continue  # only needed to count a skipped chunk; the data CRC covers it anyway
+            if opcode == Opcode.DATA_END:
+                crc_before = zlib.crc32(memoryview(buf)[:here])
             try:
-                record = _parse(opcode, body)
+                record = _parse(opcode, buf[body_at:offset] if length else b"")
             except Exception as err:  # noqa: BLE001 - any parse failure of a record is corruption
-                self._fail(f"corrupted {_opcode_name(opcode)} record ({_why(err)})", offset,
+                self._fail(f"corrupted {_opcode_name(opcode)} record ({_why(err)})", here,
                            bytes_lost=9 + length, uncountable=opcode == Opcode.CHUNK)
                 continue
             if isinstance(record, Header):
@@ -169,39 +179,42 @@ class LogReader:
             elif isinstance(record, Channel):
                 self.channels[record.id] = record
             elif isinstance(record, Message):
-                yield from self._message(record, offset)
+                m = self._message(record.channel_id, record.log_time, record.data, here)
+                if m is not None:
+                    yield m
             elif isinstance(record, Chunk):
                 try:
-                    inner = breakup_chunk(record, validate_crc=True)
+                    inner = _chunk_records(record)
                 except CRCValidationError as err:
                     self._fail(f"corrupted chunk (CRC mismatch: expected {err.expected:#010x}, "
-                               f"computed {err.actual:#010x})", offset, bytes_lost=9 + length)
-                    skipping_chunk_at, counted_skip = offset, False
+                               f"computed {err.actual:#010x})", here, bytes_lost=9 + length)
+                    skipping_chunk_at, counted_skip = here, False
                     continue
                 except Exception as err:  # noqa: BLE001 - decompression or inner-record failure
-                    self._fail(f"corrupted chunk ({_why(err)})", offset, bytes_lost=9 + length)
-                    skipping_chunk_at, counted_skip = offset, False
+                    self._fail(f"corrupted chunk ({_why(err)})", here, bytes_lost=9 + length)
+                    skipping_chunk_at, counted_skip = here, False
                     continue
                 for item in inner:
-                    if isinstance(item, Schema):
+                    if type(item) is tuple:
+                        m = self._message(item[0], item[1], item[2], here)
+                        if m is not None:
+                            yield m
+                    elif isinstance(item, Schema):
                         self.schemas[item.id] = item
                     elif isinstance(item, Channel):
                         self.channels[item.id] = item
-                    elif isinstance(item, Message):
-                        yield from self._message(item, offset)
             elif isinstance(record, MessageIndex):
-                if skipping_chunk_at is not None:
-                    # The index of a skipped chunk says how many messages it held: keep indices stable.
-                    n = len(record.records)
-                    counted_skip = True
-                    self._next_index += n
-                    self._channel_counts[record.channel_id] = self._channel_counts.get(record.channel_id, 0) + n
-                    self.report.lost_messages += n
+                # The index of a skipped chunk says how many messages it held: keep indices stable.
+                n = len(record.records)
+                counted_skip = True
+                self._next_index += n
+                self._channel_counts[record.channel_id] = self._channel_counts.get(record.channel_id, 0) + n
+                self.report.lost_messages += n
             elif isinstance(record, DataEnd):
                 if record.data_section_crc not in (0, crc_before):
                     self._fail(f"data section CRC mismatch (expected {record.data_section_crc:#010x}, "
                                f"computed {crc_before:#010x}): the file is corrupted before this point",
-                               offset)
+                               here)
             elif isinstance(record, Footer):
                 return
 
@@ -224,43 +237,49 @@ class LogReader:
             elif isinstance(record, Channel):
                 self.channels[record.id] = record
             elif isinstance(record, Message):
-                yield from self._message(record, offset)
+                m = self._message(record.channel_id, record.log_time, record.data, offset)
+                if m is not None:
+                    yield m
 
-    def _message(self, msg: Message, offset: int) -> Iterator[LogMessage]:
+    def _message(self, channel_id: int, log_time: int, data: bytes, offset: int) -> LogMessage | None:
+        """The message as a :class:`LogMessage`, or None when it is lost (recover mode; strict raises)."""
         index = self._next_index
         self._next_index += 1
-        channel_index = self._channel_counts.get(msg.channel_id, 0)
-        self._channel_counts[msg.channel_id] = channel_index + 1
-        channel = self.channels.get(msg.channel_id)
-        if channel is None:
-            self._fail(f"message {index} is on channel {msg.channel_id}, which the log never declares",
-                       offset, lost=1)
-            return
-        schema = self.schemas.get(channel.schema_id)
-        if schema is None or not schema.name:
-            if channel.id not in self._untyped_reported or not self.recover:
-                self._untyped_reported.add(channel.id)
-                why = "no schema" if channel.schema_id == 0 else f"schema {channel.schema_id} is not in the log"
-                self._fail(f"topic {channel.topic} has an unknown type ({why}), message {index}", offset, lost=1)
-            else:
-                self.report.lost_messages += 1
-            return
+        channel_index = self._channel_counts.get(channel_id, 0)
+        self._channel_counts[channel_id] = channel_index + 1
+        known = self._typed.get(channel_id)
+        if known is None:
+            channel = self.channels.get(channel_id)
+            if channel is None:
+                self._fail(f"message {index} is on channel {channel_id}, which the log never declares",
+                           offset, lost=1)
+                return None
+            schema = self.schemas.get(channel.schema_id)
+            if schema is None or not schema.name:
+                if channel.id not in self._untyped_reported or not self.recover:
+                    self._untyped_reported.add(channel.id)
+                    why = "no schema" if channel.schema_id == 0 else f"schema {channel.schema_id} is not in the log"
+                    self._fail(f"topic {channel.topic} has an unknown type ({why}), message {index}", offset, lost=1)
+                else:
+                    self.report.lost_messages += 1
+                return None
+            known = self._typed[channel_id] = (channel.topic, schema.name)
         # MCAP does not promise one global time order (writers interleave topics), but a recorder receives
         # each topic in order: a channel whose log time goes backwards has a broken clock or was spliced.
-        last = self._channel_last.get(msg.channel_id)
-        if last is not None and msg.log_time < last:
-            self._fail(f"log time goes backwards at message {index} on {channel.topic} "
-                       f"({msg.log_time} ns < {last} ns)", offset, lost=1)
-            return
-        self._channel_last[msg.channel_id] = msg.log_time
-        if self._last_time is None or msg.log_time > self._last_time:
-            self._last_time = msg.log_time
+        last = self._channel_last.get(channel_id)
+        if last is not None and log_time < last:
+            self._fail(f"log time goes backwards at message {index} on {known[0]} "
+                       f"({log_time} ns < {last} ns)", offset, lost=1)
+            return None
+        self._channel_last[channel_id] = log_time
+        if self._last_time is None or log_time > self._last_time:
+            self._last_time = log_time
         if self.first_time is None:
-            self.first_time = msg.log_time
-        if self.start_time is None or msg.log_time < self.start_time:
-            self.start_time = msg.log_time
+            self.first_time = log_time
+        if self.start_time is None or log_time < self.start_time:
+            self.start_time = log_time
         self.report.messages += 1
-        yield LogMessage(index, channel_index, channel.topic, schema.name, msg.log_time, offset, msg.data, channel.id)
+        return LogMessage(index, channel_index, known[0], known[1], log_time, offset, data, channel_id)
 
     # -- decoding ---------------------------------------------------------------------------------------
     def values(self, message: LogMessage) -> Any | None:
@@ -315,6 +334,49 @@ class LogReader:
                        f"({_why(err)})", message.offset, lost=1)
             self.report.messages -= 1
             return None
+
+
+_RECORD_HEAD = struct.Struct("<BQ").unpack_from
+_MESSAGE_HEAD = struct.Struct("<HIQQ").unpack_from  # channel id, sequence, log time, publish time
+
+
+def _chunk_records(chunk: Chunk) -> list:
+    """A chunk's records, all or none (an error raises): messages as ``(channel id, log time, data)``
+    tuples, schemas and channels as mcap records. The CRC of the uncompressed records is checked."""
+    if chunk.compression == "zstd":
+        import zstandard
+
+        data = zstandard.decompress(chunk.data, chunk.uncompressed_size)
+    elif chunk.compression == "lz4":
+        import lz4.frame
+
+        data = lz4.frame.decompress(chunk.data)
+    elif chunk.compression == "":
+        data = chunk.data
+    else:
+        raise McapError(f"unsupported compression {chunk.compression!r}")
+    if chunk.uncompressed_crc != 0:
+        crc = zlib.crc32(data)
+        if crc != chunk.uncompressed_crc:
+            raise CRCValidationError(expected=chunk.uncompressed_crc, actual=crc, record=chunk)
+    out: list = []
+    p, n = 0, len(data)
+    while p < n:
+        if n - p < 9:
+            raise McapError("chunk ends inside a record header")
+        opcode, length = _RECORD_HEAD(data, p)
+        body, end = p + 9, p + 9 + length
+        if end > n:
+            raise McapError(f"{_opcode_name(opcode)} record runs past the end of its chunk")
+        if opcode == Opcode.MESSAGE:
+            if length < 22:
+                raise McapError("Message record shorter than its fields")
+            channel_id, _, log_time, _ = _MESSAGE_HEAD(data, body)
+            out.append((channel_id, log_time, data[body + 22:end]))
+        elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
+            out.append(_parse(opcode, data[body:end]))
+        p = end
+    return out
 
 
 def _parse(opcode: int, body: bytes) -> object | None:

@@ -27,12 +27,24 @@ class _Edge:
     static: bool
     stamps: list[int] = field(default_factory=list)
     values: list[tuple[float, ...]] = field(default_factory=list)  # tx ty tz qx qy qz qw
+    # Earlier samples as arrays (blocks from ``add_packed``), in arrival order before ``stamps``/``values``.
+    parts: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
     _arrays: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    def add_block(self, stamps: np.ndarray, values: np.ndarray) -> None:
+        if self.stamps:
+            self.parts.append((np.asarray(self.stamps, dtype=np.int64),
+                               np.asarray(self.values, dtype=np.float64).reshape(-1, 7)))
+            self.stamps, self.values = [], []
+        self.parts.append((stamps, values))
+        self._arrays = None
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if self._arrays is None:
-            stamps = np.asarray(self.stamps, dtype=np.int64)
-            values = np.asarray(self.values, dtype=np.float64).reshape(-1, 7)
+            parts = self.parts + [(np.asarray(self.stamps, dtype=np.int64),
+                                   np.asarray(self.values, dtype=np.float64).reshape(-1, 7))]
+            stamps = np.concatenate([p[0] for p in parts])
+            values = np.concatenate([p[1] for p in parts])
             order = np.argsort(stamps, kind="stable")
             stamps, values = stamps[order], values[order]
             # Keep the last sample of duplicated stamps (a re-published transform supersedes).
@@ -40,10 +52,13 @@ class _Edge:
             keep[:-1] = stamps[1:] != stamps[:-1]
             stamps, values = stamps[keep], values[keep]
             quats = _normalize(values[:, 3:])
-            # Make consecutive quaternions lie in the same hemisphere so slerp takes the short way.
-            for i in range(1, len(quats)):
-                if np.dot(quats[i - 1], quats[i]) < 0:
-                    quats[i] = -quats[i]
+            # Make consecutive quaternions lie in the same hemisphere so slerp takes the short way: flip
+            # q[i] when its (already flipped) predecessor points the other way, i.e. by the running
+            # product of the signs of consecutive dot products.
+            if len(quats) > 1:
+                dots = np.einsum("ij,ij->i", quats[:-1], quats[1:])
+                flip = np.cumprod(np.where(dots < 0, -1.0, 1.0))
+                quats[1:] *= flip[:, None]
             self._arrays = (stamps, values[:, :3].copy(), quats)
         return self._arrays
 
@@ -60,11 +75,16 @@ class TFBuffer:
         self.tolerance_ns = tolerance_ns
         self.max_gap_ns = max_gap_ns
         self._edges: dict[str, _Edge] = {}  # child frame -> edge to its parent
+        self._layouts: set[object] = set()  # TF layouts whose frames were checked against the tree
+        self._pending_layout: object | None = None
+        self._pending: list[tuple] = []
 
     # -- filling ----------------------------------------------------------------------------------------
     def add(self, parent: str, child: str, stamp_ns: int, translation: tuple[float, float, float],
             rotation: tuple[float, float, float, float], *, static: bool = False) -> None:
         """One transform sample (``rotation`` as x, y, z, w). A child changing parent is refused."""
+        if self._pending:
+            self._flush()
         parent, child = parent.lstrip("/"), child.lstrip("/")
         if parent == child:
             raise ValueError(f"transform from frame {child!r} to itself")
@@ -75,7 +95,7 @@ class TFBuffer:
             raise ValueError(f"frame {child!r} has two parents: {edge.parent!r} and {parent!r}")
         if static:
             edge.static = True
-            edge.stamps, edge.values = [0], [(*translation, *rotation)]
+            edge.stamps, edge.values, edge.parts = [0], [(*translation, *rotation)], []
         elif not edge.static:
             edge.stamps.append(int(stamp_ns))
             edge.values.append((*translation, *rotation))
@@ -94,8 +114,44 @@ class TFBuffer:
         for parent, child, stamp, tx, ty, tz, qx, qy, qz, qw in samples:
             self.add(parent, child, stamp, (tx, ty, tz), (qx, qy, qz, qw), static=static)
 
+    def add_packed(self, layout: object, numbers: tuple) -> None:
+        """One dynamic TF message read by a :class:`kb.ingest.cdr.TFLayout`: its samples are kept as rows
+        and turned into arrays in one go (a 41-day memory has ~80k samples; one Python call per sample
+        was a tenth of ingest). Same checks and the same order of samples as :meth:`add_samples`."""
+        if layout is not self._pending_layout:
+            if self._pending:
+                self._flush()
+            if layout not in self._layouts:
+                for parent, child in layout.frames:  # type: ignore[attr-defined]
+                    parent, child = parent.lstrip("/"), child.lstrip("/")
+                    if parent == child:
+                        raise ValueError(f"transform from frame {child!r} to itself")
+                    edge = self._edges.get(child)
+                    if edge is None:
+                        self._edges[child] = _Edge(parent, False)
+                    elif edge.parent != parent:
+                        raise ValueError(f"frame {child!r} has two parents: {edge.parent!r} and {parent!r}")
+                self._layouts.add(layout)
+            self._pending_layout = layout
+        self._pending.append(numbers)
+
+    def _flush(self) -> None:
+        layout, rows = self._pending_layout, self._pending
+        self._pending, self._pending_layout = [], None
+        if not rows:
+            return
+        frames = layout.frames  # type: ignore[attr-defined]
+        table = np.array(rows, dtype=np.float64).reshape(len(rows), len(frames), 9)
+        stamps = table[:, :, 0].astype(np.int64) * NS + table[:, :, 1].astype(np.int64)
+        for i, (_, child) in enumerate(frames):
+            edge = self._edges[child.lstrip("/")]
+            if not edge.static:
+                edge.add_block(stamps[:, i].copy(), table[:, i, 2:].copy())
+
     @property
     def frames(self) -> set[str]:
+        if self._pending:
+            self._flush()
         return set(self._edges) | {e.parent for e in self._edges.values()}
 
     # -- lookups ----------------------------------------------------------------------------------------
@@ -114,6 +170,8 @@ class TFBuffer:
 
         Raises :class:`TransformError` when the frames are not connected at all.
         """
+        if self._pending:
+            self._flush()
         target, source = target.lstrip("/"), source.lstrip("/")
         stamps = np.asarray(stamps_ns, dtype=np.int64).reshape(-1)
         up_source, up_target = self._chain(source), self._chain(target)
@@ -138,6 +196,8 @@ class TFBuffer:
 
     def explain(self, target: str, source: str, stamp_ns: int) -> str:
         """Why ``lookup`` fails at a stamp: the first edge without bracketing samples."""
+        if self._pending:
+            self._flush()
         for frame in self._chain(source.lstrip("/")) + self._chain(target.lstrip("/")):
             edge = self._edges.get(frame)
             if edge is None or edge.static:

@@ -1,15 +1,18 @@
-"""``tidykb ingest FILE.mcap... | DIR``: robot logs into episodic memory, one graph per log, each atomic."""
+"""``tidykb ingest FILE.mcap... | DIR``: robot logs (patrol logs with detections, the executor's action logs)
+into episodic memory, one graph per log, each all-or-nothing; several logs are written in batches
+(``kb.ingest.ingest_many``) under one progress bar, a refused log reported on one line without stopping
+the others."""
 from __future__ import annotations
 
 import argparse
 import sys
 from pathlib import Path
 
-from kb.errors import EXIT_DATA_LOST, EXIT_FAILURE, EXIT_OK, TidyKBError, UsageError
-from kb.ingest import IngestOptions, LabelMap, ingest
+from kb.errors import EXIT_DATA_LOST, EXIT_FAILURE, EXIT_OK, InputError, UsageError
+from kb.ingest import IngestOptions, IngestReport, LabelMap, ingest_many
 from tidykb.cli._common import store_from
 
-HELP = "ingest ROS 2 MCAP robot logs into episodic memory (one graph per log)"
+HELP = "ingest ROS 2 MCAP robot logs (patrols, the executor's action logs) into episodic memory (one graph per log)"
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -19,7 +22,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "could be read and exits 3.")
     parser.add_argument("paths", nargs="+", metavar="FILE.mcap|DIR", help="log files, or folders of *.mcap")
     parser.add_argument("--recover", action="store_true",
-                        help="salvage the readable part of damaged logs (exit 3 with counts kept and lost)")
+                        help="salvage the readable part of damaged logs: write it, report messages kept and "
+                             "lost, exit 3")
     parser.add_argument("--map-frame", default="map", help="the fixed frame detections are placed in (map)")
     parser.add_argument("--base-frame", default="base_link", help="the robot's base frame (base_link)")
     parser.add_argument("--robot", help="robot name (default: from the log's episode markers, else 'robot')")
@@ -46,33 +50,67 @@ def run(args: argparse.Namespace) -> int:
     files = log_files(args.paths)
     options = IngestOptions(map_frame=args.map_frame, base_frame=args.base_frame, robot=args.robot,
                             recover=args.recover)
-    failed = lost = False
+    failed, lost = 0, 0
+    kept_messages = lost_messages = 0
     with store_from(args) as store:
-        labels = LabelMap.from_store(store)
+        try:
+            labels = LabelMap.from_store(store)
+        except UsageError:
+            if not all(_is_action_log(f) for f in files):
+                raise
+            labels = LabelMap({})  # action logs only: no detector labels needed
         bar = _progress(files, args)
-        for path in bar:
-            try:
-                report = ingest(store, path, options, labels)
-            except TidyKBError as err:
-                failed = True
-                bar.write(f"tidykb: error: {err}", file=sys.stderr)
-                continue
-            if report.data_lost:
-                lost = True
-                read = report.read
+
+        def done(i: int, result: IngestReport | InputError) -> None:
+            nonlocal failed, lost, kept_messages, lost_messages
+            bar.update(1)
+            if isinstance(result, InputError):
+                failed += 1
+                bar.write(f"tidykb: error: {result}", file=sys.stderr)
+                return
+            if result.data_lost:
+                lost += 1
+                read = result.read
+                kept_messages += read.messages
+                lost_messages += read.lost_messages
                 lost_text = "an unknown number of" if read.lost_unknown and not read.lost_messages else (
                     f"{read.lost_messages}{'+' if read.lost_unknown else ''}")
-                bar.write(f"tidykb: {path}: recovered {read.messages} messages, lost {lost_text} messages "
+                bar.write(f"tidykb: {files[i]}: recovered {read.messages} messages, lost {lost_text} messages "
                           f"({read.lost_bytes} bytes): {'; '.join(read.problems)}", file=sys.stderr)
             if not args.quiet:
-                bar.write(report.summary(), file=sys.stderr)
+                bar.write(result.summary(), file=sys.stderr)
+
+        try:
+            results = ingest_many(store, files, options, labels, progress=done)
+        finally:
+            bar.close()
+    if len(files) > 1 and not args.quiet:
+        ok = sum(isinstance(r, IngestReport) for r in results)
+        print(f"tidykb: ingested {ok} of {len(files)} logs"
+              + (f", {failed} refused" if failed else "")
+              + (f", {lost} recovered with data lost ({kept_messages} messages kept, {lost_messages} lost)"
+                 if lost else ""), file=sys.stderr)
     if failed:
         return EXIT_FAILURE
     return EXIT_DATA_LOST if lost else EXIT_OK
 
 
+def _is_action_log(path: Path) -> bool:
+    from kb.ingest import LogReader
+    from kb.ingest.ingest import ACTION, route
+
+    try:
+        reader = LogReader(path, recover=True)
+        for _ in reader:
+            break
+        return any(route(c.topic, reader.schemas[c.schema_id].name) == ACTION
+                   for c in reader.channels.values() if c.schema_id in reader.schemas)
+    except InputError:
+        return False
+
+
 def _progress(files: list[Path], args: argparse.Namespace):
     from tqdm import tqdm
 
-    return tqdm(files, desc="ingest", unit="log", file=sys.stderr, disable=args.quiet or len(files) < 2,
+    return tqdm(total=len(files), desc="ingest", unit="log", file=sys.stderr, disable=args.quiet or len(files) < 2,
                 leave=False)

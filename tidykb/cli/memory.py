@@ -13,7 +13,7 @@ from kb.errors import UsageError
 from tidykb.cli._common import store_from
 from tidykb.cli.query import FORMATS, format_select
 
-HELP = "ask episodic memory: last-seen, between, by-hour, by-weekday, in-box, stats, poses, logs"
+HELP = "ask episodic memory: last-seen, between, by-hour, by-weekday, in-box, stats, poses, logs, actions"
 WEEKDAYS = {name: i + 1 for i, name in enumerate(("monday", "tuesday", "wednesday", "thursday", "friday",
                                                   "saturday", "sunday"))}
 
@@ -62,6 +62,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--start", metavar="T1")
     p.add_argument("--end", metavar="T2")
     verb("logs", "ingested_logs", "the logs in episodic memory", lambda a: {})
+    p = verb("actions", "actions", "the robot's own actions (from ingested action logs), with outcome, times "
+             "and poses", lambda a: {"with_outcome": a.outcome, "action_name": a.action, "start": a.start,
+                                     "end": a.end})
+    p.add_argument("--outcome", help="only actions with this outcome (succeeded, execution_failed, ...)")
+    p.add_argument("--action", metavar="NAME", help="only actions of this name (pick, place, open_door, ...)")
+    p.add_argument("--start", metavar="T1", help="ISO time (inclusive)")
+    p.add_argument("--end", metavar="T2", help="ISO time (exclusive)")
 
 
 def class_iri(text: str) -> str:

@@ -64,8 +64,14 @@ def test_rdf_shape_of_a_detection(kb_store, fast_log) -> None:
     triples = built.triples()
     det = next(t.subject for t in triples if t.object == NamedNode(TIDY + "Detection"))
     props = sorted(t.predicate.value.rsplit("#", 1)[-1].rsplit("/", 1)[-1] for t in triples if t.subject == det)
-    assert props == sorted(["type", "detectedClass", "x", "y", "z", "confidence", "resultTime", "robot", "robotX",
+    assert props == sorted(["type", "detectedClass", "x", "y", "z", "confidence", "resultTime", "robotX",
                             "robotY", "robotYaw", "inEpisode", "wasDerivedFrom"])
+    # The robot is the episode's; the message is named by log, topic and index.
+    episode = next(t.object for t in triples if t.subject == det and t.predicate.value == TIDY + "inEpisode")
+    assert any(t.subject == episode and t.predicate.value == TIDY + "robot" for t in triples)
+    message = next(t.object for t in triples if t.subject == det and t.predicate.value.endswith("wasDerivedFrom"))
+    assert sorted(t.predicate.value.rsplit("#", 1)[-1] for t in triples if t.subject == message) == sorted(
+        ["http://www.w3.org/1999/02/22-rdf-syntax-ns#type".rsplit("#", 1)[-1], "inLog", "topic", "messageIndex"])
     # Every tidy: term used is declared in the ontology.
     ontology = {q.subject.value for q in parse((ROOT / "ontologies/tidy.ttl").read_bytes(), format=RdfFormat.TURTLE)}
     used = {t.predicate.value for t in triples} | {t.object.value for t in triples

@@ -96,3 +96,47 @@ def test_a_frame_with_two_parents_is_refused() -> None:
     tf = _buffer()
     with pytest.raises(ValueError, match="two parents"):
         tf.add("map", "base_link", 3 * NS, (0, 0, 0), (0, 0, 0, 1))
+
+
+def test_packed_tf_messages_give_the_same_transforms_as_samples() -> None:
+    """The fast path of /tf (one struct call per message, rows turned into arrays in one go) against the
+    per-sample path, on messages from the sim's CDR encoder: same lookups, static edges still win, and a
+    frame that changes parent is still refused."""
+    import math
+
+    from kb.ingest import cdr
+    from kb.ingest.tf_buffer import TFBuffer
+
+    sim_cdr = pytest.importorskip("sim.cdr")
+    rng = np.random.default_rng(3)
+    messages = []
+    for i in range(40):
+        yaw = 0.3 * i
+        messages.append(sim_cdr.tf_message(i * NS // 10, [
+            ("map", "odom", (0.01 * i, 0.0, 0.0), (0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2))),
+            ("odom", "base_link", tuple(rng.normal(size=3)), tuple(np.array([0, 0, 0.2, 1.0]) / np.hypot(0.2, 1.0))),
+        ]))
+    slow, fast = TFBuffer(max_gap_ns=NS), TFBuffer(max_gap_ns=NS)
+    packed = 0
+    for i, b in enumerate(messages):
+        slow.add_samples(cdr.decode_tf(b))
+        p = cdr.tf_packed(b)
+        if p is None:
+            fast.add_samples(cdr.decode_tf(b))
+        else:
+            packed += 1
+            fast.add_packed(*p)
+        if i == 20:  # a static sample in the middle: flushes the rows and overrides the edge for both
+            for buf in (slow, fast):
+                buf.add("map", "odom", 0, (1.0, 2.0, 0.0), (0.0, 0.0, 0.0, 1.0), static=True)
+    assert packed >= len(messages) - 1  # all but the message the layout was learnt from
+    stamps = np.linspace(0, 3.9 * NS, 57).astype(np.int64)
+    for a, b in zip(slow.lookup_many("map", "base_link", stamps), fast.lookup_many("map", "base_link", stamps)):
+        np.testing.assert_allclose(a, b, atol=1e-12)
+    conflict = sim_cdr.tf_message(5 * NS, [("map", "base_link", (0, 0, 0), (0, 0, 0, 1)),
+                                           ("odom", "base_link", (0, 0, 0), (0, 0, 0, 1))])
+    cdr.decode_tf(conflict)  # learn its layout
+    layout = cdr.tf_packed(conflict)
+    assert layout is not None
+    with pytest.raises(ValueError, match="two parents"):
+        fast.add_packed(*layout)

@@ -5,10 +5,12 @@ On a synthetic memory shaped like the 41-day sim memory (29 classes, ~13.8k dete
 4 covariance types) it times, in the same run:
   fast      the torch engine (batched EM over every candidate of every class, shared k-means init);
   sklearn   one GaussianMixture fit per candidate from the same shared init (the reference engine);
-  default   optionally, one GaussianMixture per candidate with sklearn's own default k-means init.
+  default   optionally, one GaussianMixture per candidate with sklearn's own default k-means init;
+  learn     optionally (--store), the demo's learn stage on a real store: samples, fit, regions, write.
 It prints wall and CPU seconds, the ratio, and the share of classes where the engines pick the same
 (k, covariance type) with BIC within 0.1%. The machine's load average is printed too: on a shared
 2-core box the wall time of a multi-threaded run depends on it, CPU time much less.
+``run()`` returns the same figures as a dict (for benchmarks/run.py); ``--json`` prints that dict.
 """
 from __future__ import annotations
 
@@ -61,6 +63,82 @@ def sklearn_default_sweep(samples: dict, max_components: int, seed: int) -> dict
     return out
 
 
+def learn_stage(store_location: str, repeat: int = 3, engine: str = "fast") -> dict:
+    """The learn stage of the demo on a real store (``tidykb learn``: sample query, fit, region lookup,
+    write of the facts): median wall seconds of ``repeat`` runs and the per-step split of the last."""
+    from kb.store import open_store
+    from reasoner.placement_facts import learn_placements
+
+    store = open_store(store_location)
+    try:
+        runs = [timed(lambda: learn_placements(store, engine=engine)) for _ in range(repeat)]
+    finally:
+        store.close()
+    summary = runs[-1][0]
+    return {"learn_stage_s": statistics.median(r[1] for r in runs), "learn_stage_steps_s": summary.seconds,
+            "learn_stage_classes": summary.classes, "learn_stage_detections": summary.samples}
+
+
+def run(seed: int = 0, max_components: int = 8, threads: int = 1, repeat: int = 5, default_init: bool = False,
+        log=print, store: str | None = None) -> dict:
+    """The benchmark as data (for a harness): seconds, ratio, agreement; with ``store`` (a store holding
+    ingested memory and the semantic map) also the learn stage on it. ``log`` gets the report lines
+    (``None``: silent)."""
+    say = log or (lambda *_: None)
+    torch.set_num_threads(threads)  # for the sklearn side; the fast engine gets threads= below
+    memory = make_memory(seed=seed)
+    samples = {c: m.points for c, m in memory.items()}
+    device = "cuda" if torch.cuda.is_available() else "cpu"
+    say(f"memory: {len(samples)} classes, {sum(len(x) for x in samples.values())} detections; "
+        f"N = {max_components}; device {device}, torch threads {torch.get_num_threads()}, "
+        f"load average {os.getloadavg()[0]:.2f}")
+
+    def fast():
+        out = fit_placements(samples, engine="fast", max_components=max_components, seed=seed, threads=threads)
+        if device == "cuda":
+            torch.cuda.synchronize()
+        return out
+
+    _, cold_wall, _ = timed(fast)
+    runs = [timed(fast) for _ in range(repeat)]
+    fast_out = runs[0][0]
+    deterministic = all(r[0][c].bic == fast_out[c].bic for r in runs for c in samples)
+    fast_wall = statistics.median(r[1] for r in runs)
+    fast_cpu = statistics.median(r[2] for r in runs)
+    ref_out, sk_wall, sk_cpu = timed(lambda: fit_placements(samples, engine="sklearn",
+                                                            max_components=max_components, seed=seed))
+    n_cand = sum(len(m.candidates) for m in ref_out.values())
+    agree = agreement(fast_out, ref_out)
+    say(f"candidates fitted: {n_cand}")
+    say(f"fast engine:    {fast_wall:7.3f} s wall (median of {repeat}; first run {cold_wall:.3f} s), "
+        f"{fast_cpu:7.3f} s CPU")
+    say(f"sklearn sweep:  {sk_wall:7.3f} s wall, {sk_cpu:7.3f} s CPU (shared init)")
+    say(f"ratio:          {sk_wall / fast_wall:7.1f}x wall, {sk_cpu / fast_cpu:.1f}x CPU")
+    say(f"agreement:      {agree:.3f} of classes (same k and type, BIC within 0.1%)")
+    result = {"benchmark": "learning", "device": device, "classes": len(samples),
+              "detections": int(sum(len(x) for x in samples.values())), "candidates": n_cand,
+              "max_components": max_components, "threads": threads, "repeat": repeat,
+              "fast_wall_s": fast_wall, "fast_cpu_s": fast_cpu, "fast_first_run_s": cold_wall,
+              "sklearn_wall_s": sk_wall, "sklearn_cpu_s": sk_cpu, "ratio_wall": sk_wall / fast_wall,
+              "ratio_cpu": sk_cpu / fast_cpu, "agreement": agree, "deterministic": deterministic,
+              "target_fast_s": 1.0, "meets_target": fast_wall <= 1.0,
+              "load_average": os.getloadavg()[0]}
+    if default_init:
+        default_out, d_wall, d_cpu = timed(lambda: sklearn_default_sweep(samples, max_components, seed))
+        result.update({"sklearn_default_wall_s": d_wall, "sklearn_default_cpu_s": d_cpu,
+                       "ratio_default_wall": d_wall / fast_wall,
+                       "agreement_default": agreement(fast_out, default_out)})
+        say(f"sklearn default-init sweep: {d_wall:.3f} s wall, {d_cpu:.3f} s CPU; ratio "
+            f"{d_wall / fast_wall:.1f}x wall; agreement with fast {result['agreement_default']:.3f}")
+    if store is not None:
+        result.update(learn_stage(store))
+        steps = ", ".join(f"{k} {v:.2f}" for k, v in result["learn_stage_steps_s"].items())
+        say(f"learn stage:    {result['learn_stage_s']:7.3f} s on {store} ({result['learn_stage_classes']} classes, "
+            f"{result['learn_stage_detections']} detections; {steps})")
+    say(f"fast: {fast_wall:.3f} s")
+    return result
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=0)
@@ -71,43 +149,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=5, help="fast-engine runs; the median is reported")
     ap.add_argument("--default-init", action="store_true",
                     help="also time sklearn with its own k-means init and report agreement with it")
+    ap.add_argument("--store", metavar="LOCATION",
+                    help="also time the learn stage (tidykb learn) on this store (ingested memory + semantic map)")
+    ap.add_argument("--json", action="store_true", help="print the result as one JSON object instead")
     args = ap.parse_args(argv)
+    result = run(seed=args.seed, max_components=args.max_components, threads=args.threads, repeat=args.repeat,
+                 default_init=args.default_init, log=None if args.json else print, store=args.store)
+    if args.json:
+        import json
 
-    torch.set_num_threads(args.threads)  # for the sklearn side; the fast engine gets threads= below
-    memory = make_memory(seed=args.seed)
-    samples = {c: m.points for c, m in memory.items()}
-    device = "cuda" if torch.cuda.is_available() else "cpu"
-    print(f"memory: {len(samples)} classes, {sum(len(x) for x in samples.values())} detections; "
-          f"N = {args.max_components}; device {device}, torch threads {torch.get_num_threads()}, "
-          f"load average {os.getloadavg()[0]:.2f}")
-
-    def fast():
-        out = fit_placements(samples, engine="fast", max_components=args.max_components, seed=args.seed,
-                             threads=args.threads)
-        if device == "cuda":
-            torch.cuda.synchronize()
-        return out
-
-    _, cold_wall, _ = timed(fast)
-    runs = [timed(fast) for _ in range(args.repeat)]
-    fast_out = runs[0][0]
-    assert all(r[0][c].bic == fast_out[c].bic for r in runs for c in samples), "fast engine not deterministic"
-    fast_wall = statistics.median(r[1] for r in runs)
-    fast_cpu = statistics.median(r[2] for r in runs)
-    ref_out, sk_wall, sk_cpu = timed(lambda: fit_placements(samples, engine="sklearn",
-                                                            max_components=args.max_components, seed=args.seed))
-    n_cand = sum(len(m.candidates) for m in ref_out.values())
-    print(f"candidates fitted: {n_cand}")
-    print(f"fast engine:    {fast_wall:7.3f} s wall (median of {args.repeat}; first run {cold_wall:.3f} s), "
-          f"{fast_cpu:7.3f} s CPU")
-    print(f"sklearn sweep:  {sk_wall:7.3f} s wall, {sk_cpu:7.3f} s CPU (shared init)")
-    print(f"ratio:          {sk_wall / fast_wall:7.1f}x wall, {sk_cpu / fast_cpu:.1f}x CPU")
-    print(f"agreement:      {agreement(fast_out, ref_out):.3f} of classes (same k and type, BIC within 0.1%)")
-    if args.default_init:
-        default_out, d_wall, d_cpu = timed(lambda: sklearn_default_sweep(samples, args.max_components, args.seed))
-        print(f"sklearn default-init sweep: {d_wall:.3f} s wall, {d_cpu:.3f} s CPU; ratio "
-              f"{d_wall / fast_wall:.1f}x wall; agreement with fast {agreement(fast_out, default_out):.3f}")
-    print(f"fast: {fast_wall:.3f} s")
+        print(json.dumps(result, indent=1))
+    assert result["deterministic"], "fast engine not deterministic"
     return 0
 
 

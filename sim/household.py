@@ -83,6 +83,14 @@ class Habits:
                 return {r: p / total for r, p in rule["regions"].items()}
         raise ValueError(f"habits: no rule matches {coco!r} at {t.isoformat()}")
 
+    def with_classes(self, classes: dict[str, list[dict]]) -> "Habits":
+        """These habits with the rules of some classes replaced (a household whose habits change)."""
+        import copy
+
+        raw = copy.deepcopy(self.raw)
+        raw["classes"] = {**raw["classes"], **copy.deepcopy(classes)}
+        return Habits(raw)
+
     def support(self, coco: str) -> set[str]:
         """Every region any rule of the class uses: a placement outside it is unusual at any time."""
         return {r for rule in self.rules[coco] for r in rule["regions"]}

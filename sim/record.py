@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 from collections import Counter
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from datetime import datetime, timedelta, timezone
 from pathlib import Path
@@ -183,7 +183,7 @@ class _Recorder:
 
 def record_days(out_dir: str | Path, days: int = 41, seed: int = 0, mode: str = "fast",
                 start: datetime = DEFAULT_START, *, final_misplacements: Iterable[tuple[str, str]] = (),
-                patrols_per_day: int | None = None,
+                patrols_per_day: int | None = None, habit_changes: Mapping[int, Habits | dict] | None = None,
                 jpeg_quality: int = 85, progress: Callable[[int, int], None] | None = None) -> RecordingSummary:
     """Simulate ``days`` days from ``start`` (UTC midnight) and write them to ``out_dir``.
 
@@ -193,7 +193,10 @@ def record_days(out_dir: str | Path, days: int = 41, seed: int = 0, mode: str = 
     segmentation renders, Detection2DArray). ``final_misplacements``: (object id, region id) pairs put in
     place just before the last patrol (e.g. ``[("bottle_1", "coffee_table_top")]``) and marked unusual
     unless the habit wants them there. ``patrols_per_day`` limits the daily patrols (for short tests).
-    ``progress(done_days, days)`` is called after each day.
+    ``progress(done_days, days)`` is called after each day. ``habit_changes`` maps a day index (0-based)
+    to the habits the household follows from that day on (a ``Habits``, e.g. ``Habits.load().with_classes(...)``,
+    or its raw dict; only the classes' rules are used): the truth file then lists them under
+    ``habit_changes``, and placements are unusual by the habits in force. Without it nothing changes.
     """
     if mode not in MODES:
         raise ValueError(f"mode must be one of {', '.join(MODES)}, not {mode!r}")
@@ -208,9 +211,13 @@ def record_days(out_dir: str | Path, days: int = 41, seed: int = 0, mode: str = 
     for obj, region in forced:
         rec.home.object(obj), rec.home.region(region)  # fail early on a typo
     summary = RecordingSummary(out, mode, seed, days)
+    changes = {int(d): (h if isinstance(h, Habits) else Habits(h)) for d, h in (habit_changes or {}).items()}
+    initial_habits = rec.habits
     first = start.replace(hour=times[0][0], minute=times[0][1])
     rec.household.settle_initial(first)
     for day in range(days):
+        if day in changes:  # the residents change their habits from this day on
+            rec.habits = rec.household.habits = changes[day]
         date = start + timedelta(days=day)
         path = out / day_file_name(day, date)
         before = summary.detections
@@ -234,7 +241,8 @@ def record_days(out_dir: str | Path, days: int = 41, seed: int = 0, mode: str = 
     truth = {
         "format": TRUTH_FORMAT, "seed": seed, "mode": mode, "start": start.strftime("%Y-%m-%dT%H:%M:%SZ"),
         "days": days, "home": rec.home.name, "files": [p.name for p in summary.files],
-        "habits": rec.habits.raw,
+        "habits": initial_habits.raw,
+        **({"habit_changes": [{"day": d, "habits": h.raw} for d, h in sorted(changes.items())]} if changes else {}),
         "unusual_placements": sorted(rec.unusual_log.values(), key=lambda e: (e["patrols"][0], e["object"])),
         "final_misplacements": [{"object": o, "region": r} for o, r in forced],
         "moves": [{"t": m.time.strftime("%Y-%m-%dT%H:%M:%SZ"), "object": m.object_id, "from": m.from_region,

@@ -2,7 +2,9 @@
 
 `fit.fit_placements` learns one mixture per class (two engines: `sklearn_engine`, the reference, and
 `torch_engine`, the batched fast one); `probability.PlacementProbability` turns a stored mixture into
-the calibrated probability of an observation.
+the calibrated probability of an observation; `evaluate` scores a map against the sim's ground truth
+and `plot` draws it on the floor plan. The KB side (facts, places, misplaced objects) is
+`reasoner.placement_facts`.
 """
 from __future__ import annotations
 

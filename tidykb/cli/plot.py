@@ -1,0 +1,65 @@
+"""``tidykb plot``: pictures of what the KB knows (``plot placement``: the placement map on the floor plan)."""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from kb import bootstrap
+from kb.errors import EXIT_FAILURE, EXIT_OK, UsageError
+from tidykb.cli._common import note, store_from
+
+HELP = "draw the KB's knowledge as pictures (placement maps)"
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser("plot", help=HELP, description=HELP + ".")
+    verbs = parser.add_subparsers(dest="plot_verb", metavar="WHAT", required=True)
+    placement = verbs.add_parser(
+        "placement", help="a class's placement density on the floor plan, with furniture and cluster means",
+        description="Draw the learned placement map of a class (the mixture density projected on the floor, "
+                    "the semantic map's furniture outlines, the cluster means with their probabilities) as a "
+                    "PNG. With --all: every class, one file each into -o DIR, or one grid if -o ends in .png.")
+    placement.add_argument("cls", metavar="CLASS", nargs="?", help="tidy:Bottle, Bottle, bottle or 'wine glass'")
+    placement.add_argument("--all", action="store_true", help="every class with a model")
+    placement.add_argument("-o", "--output", required=True, metavar="FILE.png|DIR", help="where to write")
+    placement.add_argument("--dpi", type=int, default=150)
+    placement.set_defaults(func=run_placement)
+
+
+def run_placement(args: argparse.Namespace) -> int:
+    from reasoner.placement import plot
+    from reasoner.placement_facts import stored_places
+    from reasoner.resolution import class_iri, local_name
+
+    if bool(args.cls) == bool(args.all):
+        raise UsageError("give a CLASS or --all")
+    out = Path(args.output)
+    with store_from(args) as store:
+        bootstrap.ensure_ontology(store)
+        if not args.all:
+            if out.suffix.lower() != ".png":
+                raise UsageError(f"{args.output}: the picture is a PNG; name it FILE.png")
+            if not out.parent.exists():
+                raise UsageError(f"{args.output}: directory {out.parent} does not exist")
+            cls = class_iri(args.cls)
+            try:
+                plot.plot_class(store, cls, out, dpi=args.dpi)
+            except LookupError:
+                note(args, f"tidykb: no placement model for {local_name(cls)}: run `tidykb learn` first")
+                return EXIT_FAILURE
+            print(out)
+            return EXIT_OK
+        models = stored_places(store)
+        if not models:
+            note(args, "tidykb: no placement models in the store: run `tidykb learn` first")
+            return EXIT_FAILURE
+        if out.suffix.lower() == ".png":
+            if not out.parent.exists():
+                raise UsageError(f"{args.output}: directory {out.parent} does not exist")
+            plot.plot_grid(store, out)
+            print(out)
+            return EXIT_OK
+        out.mkdir(parents=True, exist_ok=True)
+        for cls in sorted(models, key=local_name):
+            print(plot.plot_class(store, cls, out / f"placement_{local_name(cls)}.png", dpi=args.dpi))
+    return EXIT_OK

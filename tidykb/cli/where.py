@@ -1,0 +1,53 @@
+"""``tidykb where``: where objects of a class are usually kept, from the learned placement map."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from kb import bootstrap
+from kb.errors import EXIT_FAILURE, EXIT_OK
+from tidykb.cli._common import store_from
+
+HELP = "candidate places of an object class, with probabilities and planner costs (needs `tidykb learn`)"
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "where", help=HELP,
+        description="The places (clusters of the latest placement model) of an object class, most probable "
+                    "first: probability (share of its placements), cost floor(k / p), the region and furniture "
+                    "holding the place, its mean and spread.")
+    parser.add_argument("cls", metavar="CLASS", help="tidy:Bottle, Bottle, bottle or a COCO label ('wine glass')")
+    parser.add_argument("--format", choices=("table", "json"), default="table")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from reasoner.placement_facts import stored_places
+    from reasoner.resolution import class_iri, local_name
+
+    cls = class_iri(args.cls)
+    with store_from(args) as store:
+        bootstrap.ensure_ontology(store)
+        model = stored_places(store, cls).get(cls)
+    if model is None:
+        print(f"tidykb: no placement model for {local_name(cls)}: run `tidykb learn` (or it was never seen)",
+              file=sys.stderr)
+        return EXIT_FAILURE
+    if args.format == "json":
+        json.dump({"class": cls, "model": model.model, "fitted_at": model.fitted_at, "samples": model.sample_count,
+                   "covariance_type": model.covariance_type, "components": model.n_components,
+                   "window": list(model.window), "places": [p.as_dict() for p in model.places]}, sys.stdout, indent=1)
+        sys.stdout.write("\n")
+        return EXIT_OK
+    print(f"{local_name(cls)}: {len(model.places)} places from {model.sample_count} detections "
+          f"({model.window[0]} .. {model.window[1]}; {model.n_components} {model.covariance_type} components)")
+    print(f"{'p':>6} {'cost':>5}  {'region':<24} {'furniture':<16} {'mean x, y, z (m)':<20} spread (cm)")
+    for p in model.places:
+        x, y, z = p.mean
+        sd = " ".join(f"{100 * v ** 0.5:.0f}" for v in p.covariance.diagonal())
+        mean = f"{x:.2f}, {y:.2f}" + (f", {z:.2f}" if z is not None else "")
+        print(f"{p.probability:6.3f} {p.cost if p.cost is not None else '-':>5}  {p.region_label or '-':<24} "
+              f"{p.furniture_label or '-':<16} {mean:<20} {sd}")
+    return EXIT_OK

@@ -68,6 +68,9 @@ class Execution:
     checks: dict[str, bool]
     pictures: dict[str, Path] = field(default_factory=dict)
     note: str = ""
+    action_log: Path | None = None  # the robot's own actions and outcomes, ROS 2 MCAP
+    injected: list[str] = field(default_factory=list)  # failures injected (and recovered from or not)
+    replans: list[list[str]] = field(default_factory=list)  # the plan steps of each replan
 
 
 def _scene_from_truth(env, truth: dict, task) -> None:
@@ -81,12 +84,17 @@ def _scene_from_truth(env, truth: dict, task) -> None:
     env.settle(0.5)
 
 
-def execute(run: PlanRun, truth: dict, out_dir: Path) -> Execution:
+def execute(run: PlanRun, truth: dict, out_dir: Path, *, occupy: Sequence[str] = (),
+            **executor_options) -> Execution:
     """Run the state machine in the MuJoCo home set up as at the last patrol, then check physically:
-    each item at rest in the region it was placed in, every door that was closed shut."""
-    from reasoner.execution import checks
+    each item at rest in the region it was placed in, every door that was closed shut. The robot's
+    actions go to ``out_dir/actions.mcap`` (``Execution.action_log``). ``occupy``: regions filled
+    before execution (the KB believes them free; the robot finds them full and falls back).
+    ``executor_options`` go to ``MujocoExecutor`` (failure injection: ``grasp_failure_rate``,
+    ``door_stuck_rate``, ``seed``, ``forced``)."""
     from reasoner.execution import mujoco_executor as mx
-    from reasoner.execution.statemachine import run as run_machine
+    from reasoner.execution.action_log import ActionLog
+    from reasoner.execution.sim_task import fill_region, physical_checks, run_with_replans
     from sim.env import HomeEnv
 
     task = run.built.task  # type: ignore[attr-defined]
@@ -94,23 +102,22 @@ def execute(run: PlanRun, truth: dict, out_dir: Path) -> Execution:
     pictures: dict[str, Path] = {}
     try:
         _scene_from_truth(env, truth, task)
+        items = [i.name for i in task.items]
+        for region in occupy:
+            fill_region(env, region, items[0], keep=items)
         _render(env, out_dir / "before.png", pictures, "before")
-        executor = mx.MujocoExecutor(env)
-        result = run_machine(run.machine, executor)  # type: ignore[arg-type]
+        log_path = out_dir / "actions.mcap"
+        with ActionLog(log_path) as log:
+            executor = mx.MujocoExecutor(env, log=log, **executor_options)
+            runs, replans = run_with_replans(env, task, run.machine, executor, out_dir)  # type: ignore[arg-type]
+        verdict = physical_checks(env, task, runs)  # settles the world first
         _render(env, out_dir / "after.png", pictures, "after")
-        placed = {s.step.args[1]: s.step.args[2] for s in result.trace
-                  if s.step.action == "place" and s.outcome.name == "SUCCEEDED"}
-        verdict: dict[str, bool] = {}
-        for item in task.items:
-            region = placed.get(item.name)
-            verdict[f"{item.name} at rest in {region or 'its goal'}"] = bool(
-                region and checks.resting_in(env, item.name, env.home.region(region)))
-        for door in task.doors:
-            if not door.open:
-                verdict[f"{door.name} shut"] = checks.door_shut(env, door.name)
-        trace = [f"{t.state}: {t.outcome.value}" for t in result.trace]
+        result = runs[-1]
+        trace = [f"{t.state}: {t.outcome.value}" for r in runs for t in r.trace]
         ok = result.succeeded and all(verdict.values())
-        return Execution(ok, result.terminal.value, result.reason, trace, verdict, pictures)
+        note = f"{len(replans)} replan(s)" if replans else ""
+        return Execution(ok, result.terminal.value, result.reason, trace, verdict, pictures, note=note,
+                         action_log=log_path, injected=list(executor.injected), replans=replans)
     finally:
         env.close()
 
@@ -122,7 +129,11 @@ def _render(env, path: Path, pictures: dict[str, Path], key: str) -> None:
     except ImportError:
         iio = None
     try:
-        image = env.render(None, hide_robot=False, segmentation=False)
+        from sim.mjcf import GROUP_NEAR_WALLS
+
+        # The whole home from the overview camera, the two walls nearest it left out (as in the snapshot).
+        image = env.render("overview", hide_robot=False, size=(720, 960), segmentation=False,
+                           hidden_groups=(GROUP_NEAR_WALLS,))
         rgb = getattr(image, "rgb", image)
         path.parent.mkdir(parents=True, exist_ok=True)
         if iio is not None:
@@ -142,6 +153,7 @@ class DemoReport:
     plan: PlanRun | None = None
     execution: Execution | None = None
     misplaced: list[str] = field(default_factory=list)
+    placement_map: Path | None = None  # the first misplaced object's class, on the floor plan
 
     def time(self, name: str, start: float) -> None:
         self.stages.append((name, time.perf_counter() - start))
@@ -149,8 +161,11 @@ class DemoReport:
 
 def run_demo(out_dir: Path, *, days: int = 41, seed: int = 0, store: Store | None = None,
              patrols_per_day: int | None = None, objects: Sequence[str] | None = ("bottle_1",),
-             execute_in_sim: bool = True, progress: Callable[[str, int, int], None] | None = None) -> DemoReport:
-    """The whole demo into ``out_dir`` (logs/, store/ unless ``store`` is given, plan/)."""
+             execute_in_sim: bool = True, progress: Callable[[str, int, int], None] | None = None,
+             misplacements: Sequence[tuple[str, str]] = (DEMO_MISPLACEMENT,), occupy: Sequence[str] = (),
+             **executor_options) -> DemoReport:
+    """The whole demo into ``out_dir`` (logs/, store/ unless ``store`` is given, plan/). ``occupy`` and
+    ``executor_options`` (failure injection) go to ``execute``."""
     from kb.bootstrap import ensure_ontology
     from kb.ingest import ingest
     from kb.store import open_store
@@ -163,7 +178,7 @@ def run_demo(out_dir: Path, *, days: int = 41, seed: int = 0, store: Store | Non
     out_dir.mkdir(parents=True, exist_ok=True)
     t = time.perf_counter()
     summary = record_days(out_dir / "logs", days=days, seed=seed, mode="fast",
-                          final_misplacements=[DEMO_MISPLACEMENT], patrols_per_day=patrols_per_day,
+                          final_misplacements=list(misplacements), patrols_per_day=patrols_per_day,
                           progress=(lambda d, n: progress("simulate", d, n)) if progress else None)
     report.time("simulate", t)
     truth = json.loads(Path(summary.truth).read_text())
@@ -192,6 +207,8 @@ def run_demo(out_dir: Path, *, days: int = 41, seed: int = 0, store: Store | Non
     names = name_items(found, truth)
     report.misplaced = [f"{n} ({m.cls.rsplit('#', 1)[-1]}, p = {m.probability:.3f})" for n, m in zip(names, found)]
     report.time("find misplaced", t)
+    if found:
+        report.placement_map = _placement_map(store, found[0].cls, out_dir / "plan" / "placement_map.png", report)
 
     t = time.perf_counter()
     report.plan = plan_tidy(store, out_dir / "plan", objects=objects, truth=truth, name="demo")
@@ -200,13 +217,44 @@ def run_demo(out_dir: Path, *, days: int = 41, seed: int = 0, store: Store | Non
         return report
 
     if execute_in_sim:
+        executor_options.setdefault("seed", seed)
         t = time.perf_counter()
         try:
-            report.execution = execute(report.plan, truth, out_dir / "plan")
+            report.execution = execute(report.plan, truth, out_dir / "plan", occupy=occupy, **executor_options)
         except (ImportError, AttributeError) as err:
             report.lines.append(f"execution skipped: the physics executor is not available ({err})")
         report.time("execute (physics)", t)
+        _ingest_action_log(store, report)
     return report
+
+
+def _placement_map(store: Store, cls: str, path: Path, report: DemoReport) -> Path | None:
+    """The learned placement map of a class (reasoner.placement.plot, issue #5), if it can be drawn here."""
+    try:
+        from reasoner.placement.plot import plot_class
+
+        path.parent.mkdir(parents=True, exist_ok=True)
+        return plot_class(store, cls, path)
+    except Exception as err:  # plotting is a picture for people, never a reason to stop the demo
+        report.lines.append(f"placement map not drawn: {type(err).__name__}: {err}")
+        return None
+
+
+def _ingest_action_log(store: Store, report: DemoReport) -> None:
+    """Write the robot's own actions back into episodic memory, when kb.ingest can read action logs
+    (issue #4 owns that reader; until it exists the log stays beside the plan, and is reported)."""
+    ex = report.execution
+    if ex is None or ex.action_log is None:
+        return
+    import kb.ingest as kb_ingest
+
+    reader = getattr(kb_ingest, "ingest_action_log", None)
+    if reader is None:
+        report.lines.append(f"action log: {ex.action_log} (not ingested: kb.ingest has no ingest_action_log yet)")
+        return
+    ingested = reader(store, ex.action_log)
+    graph = getattr(ingested, "graph", None)
+    report.lines.append(f"action log: {ex.action_log} (ingested into episodic memory{f', graph {graph}' if graph else ''})")
 
 
 __all__ = ["plan_tidy", "PlanRun", "execute", "Execution", "run_demo", "DemoReport", "DEMO_MISPLACEMENT"]

@@ -16,7 +16,11 @@ from sim import robot
 from sim.world import Furniture, Home, load_home
 
 GROUP_FURNITURE, GROUP_OBJECTS, GROUP_DECOR, GROUP_ROBOT, GROUP_NEAR_WALLS = 0, 1, 2, 3, 4
-PARK_ORIGIN = (9.5, 0.5)  # outside the room (x > 8): where unplaced objects wait
+PARK_ORIGIN = (9.5, 0.5)
+#: Hinge friction (N m) of the doors, above the shutting spring's pull when wide open (0.8 N m/rad at
+#: 95 degrees is 1.3 N m): like a real fridge door's hold-open hinge, a door left open stays open, and
+#: a door pushed shut stays shut (against its joint limit).
+DOOR_FRICTION = 1.5  # outside the room (x > 8): where unplaced objects wait
 
 
 def _v(p) -> str:
@@ -47,7 +51,8 @@ def _furniture_xml(f: Furniture) -> str:
         # The door panel hangs from the hinge towards the other side; a small gap keeps it off the carcass.
         lines.append(f'      <body name="{d.body}" pos="{_v(d.hinge_local)}">')
         lines.append(f'        <joint name="{d.joint}" type="hinge" axis="{_v(d.axis)}" range="{_v(d.range)}" '
-                     f'limited="true" damping="1.5" stiffness="0.8" springref="0" armature="0.05"/>')
+                     f'limited="true" damping="1.5" stiffness="0.8" springref="0" armature="0.05" '
+                     f'frictionloss="{DOOR_FRICTION:g}"/>')
         lines.append(f'        <geom name="{d.id}/panel" type="box" size="{_v((w / 2 - 0.003, t / 2, h / 2 - 0.006))}" '
                      f'pos="{_v((-side * w / 2, -t / 2, h / 2))}" rgba="{_v(d.rgba)}" mass="{4.0 * w:.3f}" '
                      f'group="{GROUP_FURNITURE}"/>')
@@ -111,6 +116,10 @@ def build_xml(home: Home | None = None) -> str:
                       f'rgba="{_v(d.rgba)}" contype="0" conaffinity="0" group="{GROUP_DECOR}"/>' for d in home.decor)
     welds = "\n".join(f'    <weld name="grasp/{o.id}" body1="{robot.GRIPPER_BODY}" body2="{o.id}" active="false" '
                       f'solref="0.01 1"/>' for o in home.objects)
+    # Holding a door handle: a ball joint between the grasp point and the handle, made only while the
+    # fingers are closed on it (the executor sets both anchors when it activates one).
+    welds += "\n" + "\n".join(f'    <connect name="grip/{d.id}" body1="{robot.GRIPPER_BODY}" body2="{d.body}" '
+                               f'anchor="{robot.HAND} 0 0" active="false" solref="0.01 1"/>' for d in home.doors)
     floor_rgb = _v(home.room["floor_rgba"][:3])
     return f"""<mujoco model="{home.name}">
   <compiler angle="radian" autolimits="true"/>

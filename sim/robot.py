@@ -20,10 +20,21 @@ ALL_JOINTS = BASE_JOINTS + (TORSO_JOINT,) + HEAD_JOINTS + ARM_JOINTS + FINGER_JO
 STATE_JOINTS = (TORSO_JOINT,) + HEAD_JOINTS + ARM_JOINTS + FINGER_JOINTS
 
 BASE_RADIUS = 0.25
+# The tray on the base top, in front of the torso, where the robot carries what it tidies so its one hand
+# is free for doors: a plate (top at TRAY_TOP) with a rim at the front and sides (TRAY_RIM high), as on a
+# delivery robot's tray; the torso closes it at the back. TRAY_SPOT is where a carried object stands.
+TRAY_TOP = 0.315
+TRAY_RIM = 0.02
+TRAY_SPOT = (0.17, 0.0)
+TRAY_HALF = (0.095, 0.1)  # plate half extents (x, y) about (TRAY_SPOT[0] - 0.01, 0)
 TORSO_RANGE = (0.0, 0.4)
 # The arm folded beside the torso: inside the base footprint, so the base can drive up to furniture.
 TUCKED_ARM = (0.0, 1.55, -2.9, 1.2, 0.0)
 GRIPPER_OPEN = 0.045
+# The wrist flexes +-160 degrees (a continuous-rotation-style wrist, as on Kinova or UR arms): with the hand
+# level, that is what lets it rise straight up from the base top right in front of the torso, so an object
+# set down there can be let go of and cleared without knocking it over.
+WRIST_FLEX_RANGE = (-2.8, 2.8)
 GRASP_SITE = "grasp_site"
 GRIPPER_BODY = "gripper_link"
 CAMERA = "head_camera"
@@ -84,6 +95,10 @@ def mjcf_body(x: float, y: float, yaw: float) -> str:
       <inertial pos="0 0 0.15" mass="40" diaginertia="1.2 1.2 1.2"/>
       <geom name="base_geom" type="cylinder" size="{BASE_RADIUS} 0.15" pos="0 0 0.16" rgba="{light}" {col}/>
       <geom name="base_bumper" type="cylinder" size="{BASE_RADIUS + 0.005} 0.02" pos="0 0 0.05" rgba="{dark}" {col}/>
+      <geom name="tray_plate" type="box" size="{TRAY_HALF[0]} {TRAY_HALF[1]} 0.0025" pos="{TRAY_SPOT[0] - 0.01} 0 {TRAY_TOP - 0.0025}" rgba="{grey}" friction="1.2 0.02 0.001" {col}/>
+      <geom name="tray_rim_front" type="box" size="0.005 {TRAY_HALF[1]} {TRAY_RIM / 2}" pos="{TRAY_SPOT[0] - 0.01 + TRAY_HALF[0]} 0 {TRAY_TOP + TRAY_RIM / 2}" rgba="{dark}" {col}/>
+      <geom name="tray_rim_left" type="box" size="{TRAY_HALF[0]} 0.005 {TRAY_RIM / 2}" pos="{TRAY_SPOT[0] - 0.01} {TRAY_HALF[1]} {TRAY_TOP + TRAY_RIM / 2}" rgba="{dark}" {col}/>
+      <geom name="tray_rim_right" type="box" size="{TRAY_HALF[0]} 0.005 {TRAY_RIM / 2}" pos="{TRAY_SPOT[0] - 0.01} {-TRAY_HALF[1]} {TRAY_TOP + TRAY_RIM / 2}" rgba="{dark}" {col}/>
       <geom name="torso_column" type="box" size="0.09 0.12 0.3" pos="-0.05 0 0.6" rgba="{grey}" {col}/>
       <body name="torso_lift_link" pos="{_v(BASE_TO_TORSO)}" gravcomp="1">
         <joint name="torso_lift_joint" type="slide" axis="0 0 1" range="{TORSO_RANGE[0]} {TORSO_RANGE[1]}" damping="500"/>
@@ -114,7 +129,7 @@ def mjcf_body(x: float, y: float, yaw: float) -> str:
               <inertial pos="{FOREARM / 2} 0 0" mass="1.0" diaginertia="0.015 0.015 0.004"/>
               <geom name="forearm_geom" type="capsule" fromto="0 0 0 {FOREARM} 0 0" size="0.04" rgba="{grey}" {col}/>
               <body name="wrist_flex_link" pos="{FOREARM} 0 0" gravcomp="1">
-                <joint name="wrist_flex_joint" type="hinge" axis="0 1 0" range="-2.2 2.2" damping="1"/>
+                <joint name="wrist_flex_joint" type="hinge" axis="0 1 0" range="{_v(WRIST_FLEX_RANGE)}" damping="1"/>
                 <inertial pos="0 0 0" mass="0.3" diaginertia="0.002 0.002 0.002"/>
                 <body name="wrist_roll_link" gravcomp="1">
                   <joint name="wrist_roll_joint" type="hinge" axis="1 0 0" range="-3.1 3.1" damping="1"/>

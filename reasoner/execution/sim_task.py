@@ -2,6 +2,10 @@
 
 Names: spot = region id, location = furniture id (the robot starts at ``start``), door = sim door
 id, item = object id. Move costs are base-approach distances (cm, at least 1).
+
+``tidy_in_sim``: plan -> state machine -> execute (``run_with_replans``: anything the machine did not
+foresee is replanned from the sim's state as it is then) -> ``physical_checks``. ``fill_region`` makes
+a spot the KB believes free full in the home, for the occupied-spot fallback.
 """
 from __future__ import annotations
 
@@ -10,15 +14,23 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from reasoner.execution import checks
 from reasoner.execution.action_log import ActionLog
-from reasoner.execution.mujoco_executor import MujocoExecutor
-from reasoner.execution.statemachine import RunResult, compile_plan, run
+from reasoner.execution.mujoco_executor import MujocoExecutor, free_place_point
+from reasoner.execution.statemachine import (Outcome, RunResult, StateMachine, Terminal, TraceEntry,
+                                             compile_plan, run)
 from reasoner.planning.problem import Candidate, Door, Item, Spot, TidyTask
 from reasoner.planning.solve import plan_task
 from sim.env import HomeEnv
 
 START = "start"
+#: Replans after the first run before giving up.
+MAX_REPLANS = 2
+#: The robot's tray as a spot, for a task replanned while the robot carries an item: picking an item
+#: "from the tray" is done at once, wherever the robot is (the item is already there).
+TRAY = "tray"  # = mujoco_executor.TRAY_SPOT
 
 
 def _xy(env: HomeEnv, location: str) -> tuple[float, float]:
@@ -30,20 +42,31 @@ def _xy(env: HomeEnv, location: str) -> tuple[float, float]:
 
 
 def task_from_sim(env: HomeEnv, misplaced: Mapping[str, Sequence[tuple[str, float]]], *,
-                  occupied: Sequence[str] = (), name: str = "sim") -> TidyTask:
+                  occupied: Sequence[str] = (), name: str = "sim", carrying: str | None = None,
+                  close: Sequence[str] = ()) -> TidyTask:
     """A TidyTask for ``misplaced`` (object id -> [(region id, probability), ...]) as the sim is now.
 
-    Each object's current spot is the region its centre lies in; spots behind a door are
-    operable and accessible only while it is open; ``occupied`` marks spots believed taken."""
+    Each object's current spot is the region its centre lies in (``TRAY`` for the item the robot
+    ``carrying``); spots behind a door are operable and accessible only while it is open;
+    ``occupied`` marks spots believed taken; doors in ``close`` must end shut even if open now."""
     home = env.home
     regions = {r.id: r for f in home.furniture for r in f.regions}
     positions = dict(zip((o.id for o in home.objects), env.object_positions()))
     items, used = [], set()
+    tray: list[Spot] = []
     for obj, cands in misplaced.items():
-        here = next(r for r in regions.values() if checks.in_region(r, positions[obj]))
-        items.append(Item(obj, here.id, tuple(Candidate.from_probability(s, p) for s, p in cands),
+        if obj == carrying:
+            here_id = TRAY
+            tray = [Spot(TRAY, START, accessible=True, occupied=False)]
+        else:
+            here = next((r for r in regions.values() if checks.in_region(r, positions[obj])), None)
+            if here is None:
+                raise RuntimeError(f"{obj} is in no region (at {positions[obj].round(3)})")
+            here_id = here.id
+            used.add(here_id)
+        items.append(Item(obj, here_id, tuple(Candidate.from_probability(s, p) for s, p in cands),
                           home.object(obj).kind.name))
-        used |= {here.id} | {s for s, _ in cands}
+        used |= {s for s, _ in cands}
     doors = {d.furniture: d for d in home.doors}
     spots, door_spots = [], {}
     for rid in sorted(used):
@@ -54,7 +77,8 @@ def task_from_sim(env: HomeEnv, misplaced: Mapping[str, Sequence[tuple[str, floa
                           occupied=rid in occupied))
         if door is not None:
             door_spots.setdefault(door.id, (f, is_open, []))[2].append(rid)
-    task_doors = tuple(Door(d, f, tuple(ss), open=o) for d, (f, o, ss) in door_spots.items())
+    spots += tray
+    task_doors = tuple(Door(d, f, tuple(ss), open=o, close_after=d in close) for d, (f, o, ss) in door_spots.items())
     locations = [START] + sorted({regions[r].furniture for r in used})
     costs = {(a, b): max(1, round(100 * math.dist(_xy(env, a), _xy(env, b))))
              for a in locations for b in locations if a != b}
@@ -64,19 +88,88 @@ def task_from_sim(env: HomeEnv, misplaced: Mapping[str, Sequence[tuple[str, floa
 
 @dataclass
 class SimTidyResult:
-    run: RunResult
-    plan: list[str]
+    run: RunResult  # the last run (after any replans)
+    plan: list[str]  # the first plan
     checks: dict[str, bool] = field(default_factory=dict)
     files: dict[str, Path] = field(default_factory=dict)
     log: list[dict] = field(default_factory=list)
+    runs: list[RunResult] = field(default_factory=list)  # every run: the first, then one per replan
+    plans: list[list[str]] = field(default_factory=list)
+    injected: list[str] = field(default_factory=list)
 
     @property
     def succeeded(self) -> bool:
-        return self.run.succeeded and all(self.checks.values())
+        return self.run.succeeded and bool(self.checks) and all(self.checks.values())
+
+    @property
+    def trace(self) -> list[TraceEntry]:
+        return [e for r in self.runs for e in r.trace]
 
 
-def tidy_in_sim(env: HomeEnv, task: TidyTask, out_dir: Path, **executor_options) -> SimTidyResult:
-    """Plan, compile, execute under physics, then check each item and door in the physics state."""
+def _steps(planned) -> list[str]:
+    return [f"{a.name}({', '.join(planned.names.kb(x) for x in a.args)})" for a in planned.result.actions]
+
+
+def _candidates(task: TidyTask) -> dict[str, list[tuple[str, float]]]:
+    return {i.name: [(c.spot, c.probability if c.probability is not None else 1.0 / max(c.cost, 1))
+                     for c in i.candidates] for i in task.items}
+
+
+def run_with_replans(env: HomeEnv, task: TidyTask, machine: StateMachine, executor: MujocoExecutor,
+                     out_dir: Path, *, max_replans: int = MAX_REPLANS) -> tuple[list[RunResult], list[list[str]]]:
+    """Run the machine; on REPLAN, build the task again from the sim as it is now (items not yet
+    placed, spots found occupied, doors as they are, the item on the tray, the robot where it
+    stands), plan and run that, up to ``max_replans`` times."""
+    runs, plans = [run(machine, executor)], []
+    candidates = _candidates(task)
+    occupied: set[str] = set()
+    shut = [d.name for d in task.doors if not d.open or d.close_after]  # to be shut at the end
+    while runs[-1].terminal is Terminal.REPLAN and len(runs) <= max_replans:
+        for e in runs[-1].trace:
+            if e.step.action == "place" and e.outcome is Outcome.PRECONDITION_FAILED:
+                occupied.add(e.step.args[2])
+        placed = {e.step.args[1] for r in runs for e in r.trace
+                  if e.step.action == "place" and e.outcome is Outcome.SUCCEEDED}
+        todo = {k: v for k, v in candidates.items() if k not in placed}
+        if not todo:
+            break  # nothing left to place; a door left open shows in the physical checks
+        try:
+            new = task_from_sim(env, todo, occupied=sorted(occupied), name=f"{task.name}_replan{len(runs)}",
+                                carrying=executor.carrying, close=shut)
+        except RuntimeError:  # an item fell where no region is (the floor): nothing to plan from
+            break
+        planned = plan_task(new, out_dir / f"replan{len(runs)}")
+        if not planned.result.solved:
+            break
+        plans.append(_steps(planned))
+        runs.append(run(compile_plan(planned.result.actions, new, planned.names), executor))
+    return runs, plans
+
+
+def physical_checks(env: HomeEnv, task: TidyTask, runs: Sequence[RunResult]) -> dict[str, bool]:
+    """What the physics state says, with the world settled: each item at rest in the region it was
+    last placed in (or not placed at all: a failed check), each door that was shut, shut again."""
+    env.settle(0.5)
+    placed: dict[str, str] = {}
+    for r in runs:
+        for e in r.trace:
+            if e.step.action == "place" and e.outcome is Outcome.SUCCEEDED:
+                placed[e.step.args[1]] = e.step.args[2]
+    out: dict[str, bool] = {}
+    for item in task.items:
+        region = placed.get(item.name)
+        out[f"{item.name} at rest in {region or 'its goal'}"] = bool(
+            region and checks.resting_in(env, item.name, env.home.region(region)))
+    for door in task.doors:
+        if not door.open:
+            out[f"{door.name} shut"] = checks.door_shut(env, door.name)
+    return out
+
+
+def tidy_in_sim(env: HomeEnv, task: TidyTask, out_dir: Path, *, max_replans: int = MAX_REPLANS,
+                **executor_options) -> SimTidyResult:
+    """Plan, compile, execute under physics (replanning from the sim's state when the machine says
+    so), then check each item and door in the physics state."""
     out_dir.mkdir(parents=True, exist_ok=True)
     planned = plan_task(task, out_dir)
     if not planned.result.solved:
@@ -89,27 +182,57 @@ def tidy_in_sim(env: HomeEnv, task: TidyTask, out_dir: Path, **executor_options)
         pass  # no Graphviz binary: the .dot is still there
     _render(env, out_dir / "before.png", files, "before")
     with ActionLog(out_dir / "actions.mcap") as log:
-        result = run(machine, MujocoExecutor(env, log=log, **executor_options))
+        executor = MujocoExecutor(env, log=log, **executor_options)
+        runs, plans = run_with_replans(env, task, machine, executor, out_dir, max_replans=max_replans)
     files["mcap"] = out_dir / "actions.mcap"
+    done = physical_checks(env, task, runs)
     _render(env, out_dir / "after.png", files, "after")
+    return SimTidyResult(runs[-1], _steps(planned), done, files, list(log.records), runs, [_steps(planned)] + plans,
+                         list(executor.injected))
+
+
+#: What ``fill_region`` stands in a region to leave no room (bulky things first).
+FILLERS = ("cake_1", "bowl_1", "bowl_2", "bowl_3", "laptop_1", "book_1", "book_2", "clock_1", "teddy_bear_1")
+
+
+def fill_region(env: HomeEnv, region_id: str, item: str, *, keep: Sequence[str] = ()) -> list[str]:
+    """Stand objects still parked outside the home (``FILLERS`` first, then the bulkiest; none of
+    ``keep``) in a region until ``item`` no longer fits there:
+    a spot that the KB believes free but that the robot finds occupied. Returns the objects placed."""
+    region = env.home.region(region_id)
+    placed: list[str] = []
+    spots = [(u, v) for v in np.arange(-region.half_extents[1] + 0.04, region.half_extents[1], 0.04)
+             for u in np.arange(-region.half_extents[0] + 0.04, region.half_extents[0], 0.04)]
+    W = env.home.room_size[0]
+    parked = {o.id for o, p in zip(env.home.objects, env.object_positions()) if p[0] > W}
+    by_size = sorted(parked - set(FILLERS), key=lambda o: -env.home.object(o).kind.footprint_radius)
+    for obj in (o for o in (*FILLERS, *by_size) if o in parked and o not in keep and o != item):
+        if free_place_point(env, region_id, item) is None:
+            break
+        kind = env.home.object(obj).kind
+        others = [(p, o.kind.footprint_radius) for o, p in zip(env.home.objects, env.object_positions())
+                  if checks.in_region(region, p)]
+        for u, v in spots:
+            x, y, _ = region.to_world(u, v, 0.0)
+            inside = (abs(u) + kind.footprint_radius <= region.half_extents[0]
+                      and abs(v) + kind.footprint_radius <= region.half_extents[1])
+            if inside and all(math.hypot(x - p[0], y - p[1]) > kind.footprint_radius + r + 0.005 for p, r in others):
+                env.place({obj: ((x, y, region.floor_z + kind.half_height + 0.002), 0.0)})
+                placed.append(obj)
+                break
+    env.forward()
     env.settle(0.5)
-    done: dict[str, bool] = {}
-    regions = {r.id: r for f in env.home.furniture for r in f.regions}
-    for entry in result.trace:
-        if entry.step.action == "place" and entry.outcome.value == "succeeded":
-            item, spot = entry.step.args[1], entry.step.args[2]
-            done[f"{item} at rest in {spot}"] = checks.resting_in(env, item, regions[spot])
-    for door in task.doors:
-        done[f"{door.name} shut"] = checks.door_shut(env, door.name)
-    plan = [f"{a.name}({', '.join(planned.names.kb(x) for x in a.args)})" for a in planned.result.actions]
-    return SimTidyResult(result, plan, done, files, list(log.records))
+    return placed
 
 
 def _render(env: HomeEnv, path: Path, files: dict[str, Path], key: str) -> None:
     try:
         from PIL import Image
 
-        Image.fromarray(env.render(hide_robot=False, segmentation=False).rgb).save(path)
+        from sim.mjcf import GROUP_NEAR_WALLS
+
+        Image.fromarray(env.render("overview", hide_robot=False, size=(720, 960), segmentation=False,
+                                   hidden_groups=(GROUP_NEAR_WALLS,)).rgb).save(path)
         files[key] = path
     except Exception:  # no GL context on this machine: the run itself does not need pictures
         pass

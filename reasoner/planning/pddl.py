@@ -155,6 +155,8 @@ def problem_text(task: TidyTask) -> tuple[str, NameMap]:
     for d in task.doors:
         if not d.open:
             goal.append(f"    (not (door-open {names[d.name]}))  ; was closed, ends closed")
+        elif d.close_after:
+            goal.append(f"    (not (door-open {names[d.name]}))  ; opened by the robot, to be closed")
     out.append("  (:goal (and")
     out += goal
     out.append("  ))")

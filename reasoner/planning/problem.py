@@ -72,12 +72,16 @@ class Spot:
 
 @dataclass(frozen=True)
 class Door:
-    """A container door: where the robot stands to work it, the spots behind it, its state."""
+    """A container door: where the robot stands to work it, the spots behind it, its state.
+
+    A door that is shut ends shut; ``close_after`` asks the same of a door open now (a replanned
+    task, after the robot itself opened it)."""
 
     name: str
     location: str
     spots: tuple[str, ...]
     open: bool = False
+    close_after: bool = False
 
 
 @dataclass(frozen=True)

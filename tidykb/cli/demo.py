@@ -5,7 +5,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from kb.errors import EXIT_FAILURE, EXIT_OK
+from kb.errors import EXIT_FAILURE, EXIT_OK, UsageError
 
 HELP = "the end-to-end tidy demo in the simulated home"
 
@@ -22,6 +22,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--days", type=int, default=41, help="days to simulate (default 41)")
     parser.add_argument("--seed", type=int, default=0, help="simulation seed (default 0)")
     parser.add_argument("--no-execute", action="store_true", help="stop after planning")
+    parser.add_argument("--grasp-failure-rate", type=float, default=0.0, metavar="R",
+                        help="chance that a grasp is aimed at a mis-perceived position and misses (default 0)")
+    parser.add_argument("--door-stuck-rate", type=float, default=0.0, metavar="R",
+                        help="chance that a door is stuck (hinge friction) at an opening attempt (default 0)")
+    parser.add_argument("--occupy", action="append", default=[], metavar="REGION",
+                        help="fill REGION (e.g. fridge_shelf_1) before execution: the KB believes it free, the "
+                             "robot finds it full and uses the next candidate (repeatable)")
     parser.set_defaults(func=run)
 
 
@@ -39,8 +46,12 @@ def run(args: argparse.Namespace) -> int:
     from reasoner.demo import run_demo
 
     out = Path(args.out)
+    for name in ("grasp_failure_rate", "door_stuck_rate"):
+        if not 0.0 <= getattr(args, name) <= 1.0:
+            raise UsageError(f"--{name.replace('_', '-')} must be between 0 and 1")
     report = run_demo(out, days=args.days, seed=args.seed, execute_in_sim=not args.no_execute,
-                      progress=_progress(args.quiet))
+                      progress=_progress(args.quiet), occupy=args.occupy,
+                      grasp_failure_rate=args.grasp_failure_rate, door_stuck_rate=args.door_stuck_rate)
     for line in report.lines:
         print(line)
     print("misplaced on the latest patrol: " + (", ".join(report.misplaced) or "none"))
@@ -58,8 +69,17 @@ def run(args: argparse.Namespace) -> int:
         print(f"outcome: {'SUCCEEDED' if ex.succeeded else 'FAILED'} ({ex.terminal}{': ' + ex.reason if ex.reason else ''})")
         for what, ok in ex.checks.items():
             print(f"  physics check: {what}: {'yes' if ok else 'NO'}")
+        print("state machine trace: " + ", ".join(ex.trace))
+        if ex.injected:
+            print(f"injected failures: {', '.join(ex.injected)}")
+        for i, steps in enumerate(ex.replans, start=1):
+            print(f"replan {i}: {', '.join(steps)}")
+        if ex.action_log is not None:
+            print(f"action log (MCAP): {ex.action_log}")
         code = EXIT_OK if ex.succeeded else EXIT_FAILURE
     print("pictures:")
+    if report.placement_map is not None:
+        print(f"  placement map: {report.placement_map}")
     print(f"  state machine: {run_.png or run_.dot}")
     if ex is not None:
         for k, p in ex.pictures.items():

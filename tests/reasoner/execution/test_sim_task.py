@@ -54,3 +54,15 @@ def test_stuck_door_is_recovered_by_regrasp_and_retry(env) -> None:
     env.settle(1.0)
     assert env.door_angle("fridge_door") > OPENED  # read back from the hinge: it stays open
     assert ex.injected == ["door"]
+
+
+def test_replanned_task_closes_the_door_the_robot_opened(env, tmp_path) -> None:
+    # Replanning after the robot opened the fridge: the door is open now, but was shut at the start,
+    # so it must end shut; without close= the planner would rightly leave it as it is.
+    env.set_door("fridge_door", math.radians(90))
+    env.forward()
+    for close, expect in (((), False), (("fridge_door",), True)):
+        task = task_from_sim(env, CANDS, close=close)
+        out = plan_task(task, tmp_path / str(expect))
+        steps = [a.name for a in out.result.actions]
+        assert ("open" in steps) is False and ("close" in steps) is expect, steps

@@ -1,0 +1,103 @@
+"""Whole tidy runs in MuJoCo physics (real planner, real state machine, real executor), each checked in
+the physics state afterwards: recovery from a missed grasp and a stuck door, the fallback when the
+preferred spot turns out to be full, and several objects of different classes in one plan."""
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from reasoner.execution import checks
+from reasoner.execution.sim_task import task_from_sim, tidy_in_sim
+from reasoner.execution.statemachine import Outcome
+from sim.env import HomeEnv
+
+FRIDGE_FIRST = [("fridge_shelf_1", 0.7), ("fridge_shelf_2", 0.2), ("dining_table_top", 0.1)]
+
+
+def _env(placements: dict[str, tuple]) -> HomeEnv:
+    """A home with each object standing in a region at (u, v) in the region's axes (and yaw), at rest."""
+    env = HomeEnv()
+    put = {}
+    for obj, (region_id, u, v, *yaw) in placements.items():
+        r = env.home.region(region_id)
+        put[obj] = (r.to_world(u, v, r.floor_z + env.home.object(obj).kind.half_height + 0.002), (yaw or [0.0])[0])
+    env.place(put)
+    env.forward()
+    env.settle(0.5)
+    return env
+
+
+def _steps(result) -> list[tuple[str, tuple[str, ...], Outcome]]:
+    return [(e.step.action, e.step.args, e.outcome) for e in result.trace]
+
+
+@pytest.fixture(scope="module")
+def recovered(tmp_path_factory):
+    """One grasp miss and one stuck door, injected at the first attempt of each."""
+    env = _env({"bottle_1": ("coffee_table_top", 0.0, -0.08)})
+    try:
+        result = tidy_in_sim(env, task_from_sim(env, {"bottle_1": FRIDGE_FIRST}),
+                             tmp_path_factory.mktemp("recover"), forced={"grasp": 1, "door": 1})
+        yield env, result
+    finally:
+        env.close()
+
+
+def test_missed_grasp_and_stuck_door_are_recovered_in_physics(recovered) -> None:
+    env, result = recovered
+    assert result.injected == ["grasp", "door"]
+    steps = [(a, o) for a, _, o in _steps(result)]
+    # The planned-up-front recovery branches ran: re-perceive and grasp again, re-grip and pull again.
+    assert steps[1:4] == [("pick", Outcome.EXECUTION_FAILED), ("perceive", Outcome.SUCCEEDED),
+                          ("pick", Outcome.SUCCEEDED)]
+    i = steps.index(("open", Outcome.EXECUTION_FAILED))
+    assert steps[i + 1:i + 3] == [("regrasp-handle", Outcome.SUCCEEDED), ("open", Outcome.SUCCEEDED)]
+    assert result.succeeded, (steps, result.checks)
+    # Read back from the physics state here, not from the executor's verdict.
+    assert checks.resting_in(env, "bottle_1", env.home.region("fridge_shelf_1"))
+    assert env.door_angle("fridge_door") < checks.DOOR_SHUT
+
+
+def test_action_log_records_the_failures_and_their_outcomes(recovered) -> None:
+    _, result = recovered
+    ends = [r for r in result.log if r["event"] == "action_end"]
+    assert [r["outcome"] for r in ends if r["action"] == "pick"] == ["execution_failed", "succeeded"]
+    assert any(r["action"] == "open" and "did not open" in r["note"] for r in ends)
+    assert result.files["mcap"].stat().st_size > 0
+
+
+def test_full_preferred_shelf_falls_back_to_the_next_candidate(tmp_path) -> None:
+    # The KB believes shelf 1 free (so the plan puts the bottle there), but in the home a cake and
+    # two bowls leave no room for it: the place finds it so, and the fallback branch takes shelf 2.
+    env = _env({"bottle_1": ("coffee_table_top", 0.0, -0.08), "cake_1": ("fridge_shelf_1", 0.0, 0.0),
+                "bowl_1": ("fridge_shelf_1", -0.2, 0.0), "bowl_2": ("fridge_shelf_1", 0.2, 0.0)})
+    try:
+        result = tidy_in_sim(env, task_from_sim(env, {"bottle_1": FRIDGE_FIRST}), tmp_path)
+        places = [(args[2], o) for a, args, o in _steps(result) if a == "place"]
+        assert places == [("fridge_shelf_1", Outcome.PRECONDITION_FAILED), ("fridge_shelf_2", Outcome.SUCCEEDED)]
+        assert result.succeeded, result.checks
+        assert checks.resting_in(env, "bottle_1", env.home.region("fridge_shelf_2"))
+        assert all(checks.in_region(env.home.region("fridge_shelf_1"), env.object_pose(o)[0])
+                   for o in ("cake_1", "bowl_1", "bowl_2"))  # nothing was pushed out to make room
+        assert env.door_angle("fridge_door") < checks.DOOR_SHUT
+    finally:
+        env.close()
+
+
+def test_three_objects_of_three_classes_are_tidied_in_one_run(tmp_path) -> None:
+    env = _env({"bottle_1": ("coffee_table_top", 0.0, -0.08), "cup_1": ("desk_top", 0.0, -0.15),
+                "wine_glass_1": ("tv_stand_top", 0.2, -0.05)})
+    try:
+        goals = {"bottle_1": "fridge_shelf_1", "cup_1": "dining_table_top", "wine_glass_1": "counter_top"}
+        task = task_from_sim(env, {"bottle_1": FRIDGE_FIRST,
+                                   "cup_1": [("dining_table_top", 0.8), ("counter_top", 0.2)],
+                                   "wine_glass_1": [("counter_top", 0.9), ("dining_table_top", 0.1)]})
+        result = tidy_in_sim(env, task, tmp_path)
+        assert [s.split("(")[0] for s in result.plan].count("pick") == 3
+        assert result.succeeded, (_steps(result), result.checks)
+        for obj, region in goals.items():
+            assert checks.resting_in(env, obj, env.home.region(region)), obj
+        assert math.degrees(env.door_angle("fridge_door")) < 3
+    finally:
+        env.close()

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Set up a fresh machine for tidykb: Debian packages it needs (a Java runtime for the HermiT OWL
-# reasoner, Graphviz for state-machine drawings, Mesa EGL for MuJoCo's headless rendering), then a
+# reasoner, Graphviz for state-machine drawings, Mesa EGL for MuJoCo's headless rendering, Virtuoso for the
+# server benchmark; TIDYKB_NO_VIRTUOSO=1 leaves it out), then a
 # virtual environment in .venv with tidykb and its test tools. Safe to rerun: it installs only what is missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -12,6 +13,10 @@ command -v java >/dev/null 2>&1 || need+=(default-jre-headless)
 command -v dot >/dev/null 2>&1 || need+=(graphviz)
 # WordNet's noun hierarchy: lexical knowledge for resolving free-text object names.
 [ -f /usr/share/wordnet/data.noun ] || need+=(wordnet-base)
+# Virtuoso: the second SPARQL server of benchmarks/server.py (`make bench`) and of tests/kb/test_virtuoso.py
+# (which skips without it). Its package
+# also enables a system service on ports 1111/8890; the benchmark starts its own instance on free ports.
+[ "${TIDYKB_NO_VIRTUOSO:-}" = 1 ] || command -v virtuoso-t >/dev/null 2>&1 || need+=(virtuoso-opensource)
 ldconfig -p 2>/dev/null | grep -q 'libEGL.so.1' || need+=(libegl1)
 ldconfig -p 2>/dev/null | grep -q 'libEGL_mesa' || need+=(libegl-mesa0 libgl1-mesa-dri)
 if [ ${#need[@]} -gt 0 ]; then

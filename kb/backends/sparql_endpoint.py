@@ -4,23 +4,32 @@
 A URL with a path (Virtuoso's ``/sparql``, Fuseki's ``/ds``) is used for both query and update, and loads
 go through chunked ``INSERT DATA``. Results are always requested as SPARQL JSON: Virtuoso answers RDF/XML
 otherwise.
+
+Such a generic endpoint gets its queries and updates as HTML-form posts (``query=`` / ``update=``, the
+form of the SPARQL protocol every server takes): Virtuoso 7.2 never answers a query sent as a direct
+``application/sparql-query`` body. ``INSERT DATA`` requests carry at most ``_CHUNK`` triples: Virtuoso's
+SPARQL compiler runs out of parser stack ("SP030 ... memory exhausted") at about 4,900 triples in one
+request. Virtuoso needs the ``SPARQL_UPDATE`` role for its ``SPARQL`` user to accept updates on
+``/sparql`` (``GRANT SPARQL_UPDATE TO "SPARQL";`` in ``isql``); see benchmarks/server.py.
 """
 from __future__ import annotations
 
+import re
 import urllib.error
 import urllib.parse
 import urllib.request
 from collections.abc import Iterator
 
-from pyoxigraph import (NamedNode, Quad, QueryBoolean, QueryResultsFormat, QuerySolutions, RdfFormat, Triple,
-                        parse, parse_query_results, serialize)
+from pyoxigraph import (BlankNode, NamedNode, Quad, QueryBoolean, QueryResultsFormat, QuerySolutions, RdfFormat,
+                        Triple, parse, parse_query_results, serialize)
 
 from kb import graphs
 from kb.errors import StoreError, UsageError
 from kb.store import QueryResult, SelectResult, Store
 
 _RESULTS_JSON = "application/sparql-results+json"
-_CHUNK = 20_000  # triples per INSERT DATA request when no graph store endpoint is known
+_VIRTUOSO_BNODE = re.compile(rb'("type"\s*:\s*"bnode"\s*,\s*"value"\s*:\s*")nodeID://')
+_CHUNK = 2_000  # triples per INSERT DATA request when no graph store endpoint is known (see above)
 
 
 class SparqlEndpointStore(Store):
@@ -33,9 +42,11 @@ class SparqlEndpointStore(Store):
             self.query_url = self.location + "/query"
             self.update_url = self.location + "/update"
             self.store_url: str | None = self.location + "/store"
+            self.form_posts = False
         else:
             self.query_url = self.update_url = self.location
             self.store_url = None
+            self.form_posts = True
         self.timeout = timeout
 
     # -- HTTP ----------------------------------------------------------------------------------------------
@@ -59,11 +70,20 @@ class SparqlEndpointStore(Store):
             raise StoreError(f"cannot reach SPARQL endpoint {self.location}: {reason}") from None
 
     # -- primitives ----------------------------------------------------------------------------------------
+    def _post(self, url: str, field: str, sparql: str, media_type: str, accept: str | None = None) -> tuple[bytes, str]:
+        if self.form_posts:
+            return self._request(url, urllib.parse.urlencode({field: sparql}).encode(),
+                                 "application/x-www-form-urlencoded", accept=accept)
+        return self._request(url, sparql.encode(), media_type, accept=accept)
+
     def query(self, sparql: str) -> QueryResult:
-        body, ctype = self._request(self.query_url, sparql.encode(), "application/sparql-query",
-                                    accept=f"{_RESULTS_JSON}, application/n-triples;q=0.9, text/turtle;q=0.8")
+        body, ctype = self._post(self.query_url, "query", sparql, "application/sparql-query",
+                                 accept=f"{_RESULTS_JSON}, application/n-triples;q=0.9, text/turtle;q=0.8")
         ctype = ctype.split(";")[0].strip()
         if ctype in (_RESULTS_JSON, "application/json"):
+            if b'"nodeID://' in body:
+                # Virtuoso labels blank nodes "nodeID://b10006", which is no blank node label.
+                body = _VIRTUOSO_BNODE.sub(rb"\1", body)
             result = parse_query_results(body, format=QueryResultsFormat.JSON)
             if isinstance(result, QuerySolutions):
                 return SelectResult.from_solutions(result)
@@ -75,7 +95,7 @@ class SparqlEndpointStore(Store):
         return [q.triple for q in parse(body, format=fmt)]
 
     def update(self, sparql: str) -> None:
-        self._request(self.update_url, sparql.encode(), "application/sparql-update")
+        self._post(self.update_url, "update", sparql, "application/sparql-update")
 
     def quads(self, graph: NamedNode | None = None) -> Iterator[Quad]:
         # One SELECT rather than a CONSTRUCT per graph: blank node labels are only consistent within one
@@ -107,6 +127,49 @@ class SparqlEndpointStore(Store):
             url = self.store_url + "?" + urllib.parse.urlencode({"graph": staging.value})
             self._request(url, body, "application/n-triples", method="PUT")
             return
-        for start in range(0, len(triples), _CHUNK):
-            chunk = serialize(triples[start:start + _CHUNK], format=RdfFormat.N_TRIPLES) or b""
-            self.update(f"INSERT DATA {{ GRAPH {staging} {{ {chunk.decode()} }} }}")
+        for chunk, has_blank in _chunks(triples, _CHUNK):
+            text = (serialize(chunk, format=RdfFormat.N_TRIPLES) or b"").decode()
+            if has_blank:
+                # Virtuoso refuses blank nodes in INSERT DATA (SP031 "not allowed in a constant clause"); in
+                # an INSERT template they are fresh nodes for the request, which is what INSERT DATA means.
+                self.update(f"INSERT {{ GRAPH {staging} {{ {text} }} }} WHERE {{}}")
+            else:
+                self.update(f"INSERT DATA {{ GRAPH {staging} {{ {text} }} }}")
+
+
+def _chunks(triples: list[Triple], size: int) -> Iterator[tuple[list[Triple], bool]]:
+    """Triples in requests of about ``size``; the triples that share a blank node (an OWL restriction, an
+    RDF list) always travel in the same request, since a blank node label means one node per request."""
+    parent: dict[BlankNode, BlankNode] = {}
+
+    def find(b: BlankNode) -> BlankNode:
+        while parent.setdefault(b, b) != b:
+            parent[b] = parent[parent[b]]
+            b = parent[b]
+        return b
+
+    plain: list[Triple] = []
+    with_blank: list[tuple[Triple, list[BlankNode]]] = []
+    for t in triples:
+        blanks = [x for x in (t.subject, t.object) if isinstance(x, BlankNode)]
+        if not blanks:
+            plain.append(t)
+            continue
+        with_blank.append((t, blanks))
+        if len(blanks) == 2:
+            a, b = find(blanks[0]), find(blanks[1])
+            if a != b:
+                parent[a] = b
+    for start in range(0, len(plain), size):
+        yield plain[start:start + size], False
+    groups: dict[BlankNode, list[Triple]] = {}
+    for t, blanks in with_blank:
+        groups.setdefault(find(blanks[0]), []).append(t)
+    chunk: list[Triple] = []
+    for group in groups.values():
+        if chunk and len(chunk) + len(group) > size:
+            yield chunk, True
+            chunk = []
+        chunk += group
+    if chunk:
+        yield chunk, True

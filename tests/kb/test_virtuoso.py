@@ -1,0 +1,103 @@
+"""The remote backend against a live Virtuoso 7 on loopback (a fresh database in tmp): the store operations
+and the memory queries give what the embedded store gives. Virtuoso is installed by scripts/setup.sh; the
+test skips only where its binary is missing."""
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+from pyoxigraph import BlankNode, Literal, NamedNode, RdfFormat, Triple
+
+from kb import graphs, queries
+from kb.bootstrap import ensure_ontology
+from kb.store import open_store, to_python
+
+ROOT = Path(__file__).resolve().parents[2]
+
+pytestmark = pytest.mark.skipif(not (shutil.which("virtuoso-t") and shutil.which("isql-vt")),
+                                reason="Virtuoso is not installed (scripts/setup.sh installs virtuoso-opensource)")
+
+T = "https://w3id.org/tidykb/ontology#"
+# 2024-03-01 is a Friday, 2024-03-02 a Saturday.
+DETECTIONS = [("d1", "Bottle", "2024-03-01T08:15:00Z", 1.0, 2.0, 0.8),
+              ("d2", "Bottle", "2024-03-01T19:30:00Z", 3.0, 1.0, 0.9),
+              ("d3", "Cup", "2024-03-02T08:45:00Z", 1.1, 2.1, 0.8),
+              ("d4", "WineGlass", "2024-03-02T23:10:00Z", 5.0, 5.0, 1.5)]
+MEMORY = "\n".join(
+    ["@prefix tidy: <%s> . @prefix sosa: <http://www.w3.org/ns/sosa/> ." % T,
+     "@prefix xsd: <http://www.w3.org/2001/XMLSchema#> . @prefix id: <https://w3id.org/tidykb/id/> .",
+     "@prefix prov: <http://www.w3.org/ns/prov#> .",
+     'id:ep1 a tidy:Patrol ; prov:startedAtTime "2024-03-01T08:00:00Z"^^xsd:dateTime .']
+    + [f'id:{d} a tidy:Detection ; tidy:detectedClass tidy:{c} ; sosa:resultTime "{t}"^^xsd:dateTime ; tidy:x {x}e0 ;'
+       f' tidy:y {y}e0 ; tidy:z {z}e0 ; tidy:confidence 0.9e0 ; tidy:robot id:robot ; tidy:robotX 0.0e0 ;'
+       f' tidy:robotY 0.0e0 ; tidy:robotYaw 0.5e0 ; tidy:inEpisode id:ep1 .'
+       for d, c, t, x, y, z in DETECTIONS]).encode()
+
+CASES = [("last_seen", {"cls": "tidy:Bottle"}), ("last_seen", {"cls": "tidy:Drinkware"}),
+         ("detections_between", {"cls": "tidy:Bottle", "start": "2024-03-01T12:00:00Z", "end": "2024-03-02T23:10:00Z"}),
+         pytest.param("detections_between",
+                      {"cls": "tidy:Drinkware", "start": "2024-03-01T12:00:00Z", "end": "2024-03-02T23:10:00Z"},
+                      marks=pytest.mark.xfail(strict=True, reason="Virtuoso 7.2 drops the bottle (d2) of the "
+                                              "superclass in this window; the bottle alone is found")),
+         ("detections_by_hour", {"from_hour": 8, "to_hour": 8}), ("detections_by_hour", {"cls": "tidy:Cup"}),
+         ("detections_by_hour", {"from_hour": 19, "to_hour": 7}), ("detections_by_weekday", {"weekday": 5}),
+         ("detections_by_weekday", {"weekday": 6, "cls": "tidy:Cup"}),
+         ("detections_in_box", {"min_x": 0.5, "max_x": 1.5, "min_y": 1.5, "max_y": 2.5}),
+         ("robot_pose_at_detections", {}), ("counts_per_class_per_day", {})]
+
+
+@pytest.fixture(scope="module")
+def virtuoso(tmp_path_factory: pytest.TempPathFactory):
+    from benchmarks.server import start_virtuoso, stop
+
+    proc, url = start_virtuoso(tmp_path_factory.mktemp("virtuoso"))
+    yield url
+    stop(proc)
+
+
+@pytest.fixture(scope="module")
+def stores(virtuoso):
+    remote, local = open_store(virtuoso), open_store("memory:")
+    for store in (remote, local):
+        ensure_ontology(store)  # OWL restrictions: blank nodes, which INSERT DATA on Virtuoso refuses
+        store.load(MEMORY, RdfFormat.TURTLE, graph=graphs.episodic("fixture"))
+    return remote, local
+
+
+def _values(result) -> list[dict]:
+    return [{k: to_python(v) for k, v in row.items()} for row in result]
+
+
+def test_ontology_and_memory_arrive_whole(stores):
+    remote, local = stores
+    for graph in (graphs.ONTOLOGY, graphs.SHAPES, graphs.episodic("fixture")):
+        assert remote.count(graph) == local.count(graph), graph
+    assert not any("staging" in g.value for g in remote.graphs())
+
+
+@pytest.mark.parametrize(("name", "params"), CASES)
+def test_memory_queries_agree(stores, name, params):
+    remote, local = stores
+    assert _values(queries.select(remote, name, **params)) == _values(queries.select(local, name, **params))
+
+
+@pytest.mark.xfail(strict=True, reason="Virtuoso: 'transitive start not given' for the episode-kind paths")
+def test_latest_patrol(stores):
+    remote, local = stores
+    assert _values(queries.select(remote, "latest_patrol_detections")) == \
+        _values(queries.select(local, "latest_patrol_detections"))
+
+
+def test_blank_nodes_round_trip(stores):
+    remote, _ = stores
+    g = NamedNode("https://w3id.org/tidykb/graph/file/virtuoso-check")
+    b = BlankNode()
+    s, p = NamedNode("https://w3id.org/tidykb/id/x"), NamedNode(T + "p")
+    remote.replace_graph(g, [Triple(s, p, b), Triple(b, p, Literal("2"))])
+    quads = list(remote.quads(g))
+    assert len(quads) == 2
+    inner = next(q.object for q in quads if q.subject == s)
+    assert isinstance(inner, BlankNode) and any(q.subject == inner for q in quads)
+    remote.drop_graph(g)
+    assert g not in remote.graphs()

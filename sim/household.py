@@ -20,6 +20,8 @@ from sim.world import SCENES, Home, ObjectInstance, Region
 DAY_NAMES = ("mon", "tue", "wed", "thu", "fri", "sat", "sun")
 GAP = 0.012  # free space kept between neighbouring objects (m)
 LIFT = 0.0005  # objects are put down this far above the surface, so they start just out of contact
+SCAN_STEP = 0.005  # grid step (m) of the careful, deterministic search for a free spot
+SETTLE_ATTEMPTS = 50  # fresh initial arrangements tried before anything is left off its habit regions
 
 
 @dataclass(frozen=True)
@@ -153,6 +155,43 @@ class Household:
             return Placement(obj.id, region.id, (round(x, 5), round(y, 5), round(z, 5)), round(yaw, 5), unusual)
         return None
 
+    def _scan_place(self, obj: ObjectInstance, region: Region, unusual: bool) -> Placement | None:
+        """Look carefully for a gap: every spot on a fine grid, aligned or turned a quarter, nearest the
+        middle of the region first. Deterministic (draws nothing from the rng); used only once the quick
+        random tries found nothing, so recordings that never need it are unchanged."""
+        if not _fits(region, obj):
+            return None
+        sx, sy = obj.kind.size[0], obj.kind.size[1]
+        hx, hy = region.half_extents[0], region.half_extents[1]
+        round_ = obj.kind.shape in ("sphere", "cylinder")
+        yaws = (0.0,) if round_ else (0.0, math.pi / 2)
+        occupied = self._occupied[region.id]
+        best: tuple[float, float, float, float, float, float] | None = None  # (dist², u, v, yaw, ax, ay)
+        for local_yaw in yaws:
+            ax, ay = (sx / 2, sx / 2) if round_ else ((sx / 2, sy / 2) if local_yaw == 0.0 else (sy / 2, sx / 2))
+            if ax > hx or ay > hy:
+                continue
+            us = np.linspace(-hx + ax, hx - ax, max(1, int((2 * (hx - ax)) / SCAN_STEP) + 1))
+            vs = np.linspace(-hy + ay, hy - ay, max(1, int((2 * (hy - ay)) / SCAN_STEP) + 1))
+            free = np.ones((len(us), len(vs)), dtype=bool)
+            for _, ou, ov, oax, oay in occupied:
+                free &= ~((np.abs(us - ou) < ax + oax + GAP)[:, None] & (np.abs(vs - ov) < ay + oay + GAP)[None, :])
+            if not free.any():
+                continue
+            iu, iv = np.nonzero(free)
+            d2 = us[iu] ** 2 + vs[iv] ** 2
+            k = int(np.argmin(d2))
+            if best is None or d2[k] < best[0]:
+                best = (float(d2[k]), float(us[iu[k]]), float(vs[iv[k]]), local_yaw, ax, ay)
+        if best is None:
+            return None
+        _, u, v, local_yaw, ax, ay = best
+        z = region.floor_z + obj.kind.half_height + LIFT
+        x, y, _ = region.to_world(u, v, z)
+        self._occupied[region.id].append((obj.id, u, v, ax, ay))
+        yaw = math.remainder(region.yaw + local_yaw, 2 * math.pi)
+        return Placement(obj.id, region.id, (round(x, 5), round(y, 5), round(z, 5)), round(yaw, 5), unusual)
+
     def _remove(self, object_id: str) -> None:
         old = self.placements.pop(object_id, None)
         if old is not None:
@@ -179,13 +218,44 @@ class Household:
 
     # -- the residents --------------------------------------------------------------------------------------
     def settle_initial(self, t: datetime) -> None:
-        """Put every object where the habits want it at ``t`` (nothing unusual at the start)."""
+        """Put every object where the habits want it at ``t`` (nothing unusual at the start).
+
+        Objects go down one by one at random free spots, so the regions can end up cut into gaps too small
+        for a later object even though a tidier arrangement would hold everything. When an object finds no
+        spot (not even on a careful look), the residents arrange the home afresh (up to
+        ``SETTLE_ATTEMPTS`` times). Only if no arrangement works, or none of its habit regions can hold the
+        object at all, does it start somewhere else, marked unusual (the ground truth records it).
+        """
         # Big things first, as anyone filling a shelf would: small ones fit in the gaps.
-        for obj in sorted(self.home.objects, key=lambda o: -o.kind.size[0] * o.kind.size[1]):
+        order = sorted(self.home.objects, key=lambda o: -o.kind.size[0] * o.kind.size[1])
+        for attempt in range(SETTLE_ATTEMPTS):
+            if self._settle_once(order, t, last=attempt == SETTLE_ATTEMPTS - 1):
+                return
+
+    def _settle_once(self, order: list[ObjectInstance], t: datetime, last: bool) -> bool:
+        self.placements.clear()
+        self._occupied = {r.id: [] for r in self.home.regions}
+        for obj in order:
             p = self._place_by_habit(obj, t)
             if p is None:
-                raise RuntimeError(f"household: no room for {obj.id} in any of its habit regions")
+                names = sorted(self.habits.regions_for(obj.coco, t).items(), key=lambda kv: (-kv[1], kv[0]))
+                regions = [self.home.region(n) for n, _ in names]
+                for region in regions:
+                    p = self._scan_place(obj, region, unusual=False)
+                    if p is not None:
+                        break
+                if p is None and not last and any(_fits(r, obj) for r in regions):
+                    return False  # this arrangement left no gap big enough: try another one
+            if p is None:  # its usual places cannot take it: it starts somewhere else
+                p = self._place_unusual(obj)
+                if p is None:
+                    support = self.habits.support(obj.coco)
+                    p = next((q for r in self.home.regions if r.id not in support
+                              for q in [self._scan_place(obj, r, unusual=True)] if q is not None), None)
+                if p is None:
+                    raise RuntimeError(f"household: no room for {obj.id} anywhere in the home")
             self.placements[obj.id] = p
+        return True
 
     def advance(self, t: datetime) -> list[Move]:
         """The residents' activity before time ``t``; returns the moves made."""
@@ -216,7 +286,7 @@ class Household:
         current = self.placements.get(object_id)
         self._remove(object_id)
         unusual = region_id not in self.habits.regions_for(obj.coco, t)
-        new = self._try_place(obj, region, unusual=unusual, tries=200)
+        new = self._try_place(obj, region, unusual=unusual, tries=200) or self._scan_place(obj, region, unusual)
         if new is None:
             raise RuntimeError(f"household: no free spot for {object_id} in {region_id}")
         self.placements[object_id] = new

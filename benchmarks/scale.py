@@ -173,9 +173,11 @@ def measure_queries(location: Path, case: int, repeat_n: int = 3, slow_s: float 
 
 
 def run(replicas: int = 100, data: Path | None = None, keep: Path | None = None, repeat: int = 3,
-        query_timeout_s: float = 120.0, progress=None) -> dict:
+        query_timeout_s: float = 120.0, progress=None, reuse: bool = False) -> dict:
     """Build the scaled store (in a temp dir unless ``keep``), then time each memory query in a fresh process
-    (one per query; a query still running after ``query_timeout_s`` is stopped and reported as such)."""
+    (one per query; a query still running after ``query_timeout_s`` is stopped and reported as such).
+    With ``reuse`` and a store already at ``keep`` (built by an earlier run), only the queries are timed:
+    to re-measure changed queries without reloading (the store must hold what the current ingest writes)."""
     from benchmarks.common import ensure_logs
     from benchmarks.memory_queries import cases
 
@@ -187,7 +189,14 @@ def run(replicas: int = 100, data: Path | None = None, keep: Path | None = None,
     else:
         location = keep
     try:
-        load = build_store(location, data, replicas, progress=progress)
+        if reuse and keep is not None and keep.exists():
+            saved = keep.with_name(keep.name + ".load.json")  # what the run that built it measured
+            load = json.loads(saved.read_text()) if saved.exists() else {"replicas": replicas, "detections": 1}
+            load["reused_store"] = str(keep)
+        else:
+            load = build_store(location, data, replicas, progress=progress)
+            if keep is not None:
+                keep.with_name(keep.name + ".load.json").write_text(json.dumps(load))
         results, rss, triples = [], 0, None
         for i, (label, name, _) in enumerate(cases()):
             try:
@@ -214,6 +223,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--replicas", type=int, default=100)
     ap.add_argument("--data", type=Path, default=None)
     ap.add_argument("--keep", type=Path, default=None, help="build the store here and keep it")
+    ap.add_argument("--reuse", action="store_true", help="with --keep: time the queries on the store already there")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--query-timeout", type=float, default=120.0)
     ap.add_argument("--measure", type=Path, default=None, help=argparse.SUPPRESS)
@@ -223,7 +233,8 @@ def main(argv: list[str] | None = None) -> int:
         json.dump(measure_queries(args.measure, args.case, args.repeat), sys.stdout)
         return 0
     out = run(args.replicas, args.data, args.keep, args.repeat, args.query_timeout,
-              progress=lambda r, n: print(f"replica {r}/{n}", file=sys.stderr) if r % 10 == 0 else None)
+              progress=lambda r, n: print(f"replica {r}/{n}", file=sys.stderr) if r % 10 == 0 else None,
+              reuse=args.reuse)
     json.dump(out, sys.stdout, indent=1)
     sys.stdout.write("\n")
     return 0

@@ -24,6 +24,15 @@ Shape (``<log>`` is the log id, ``<topic>`` the topic without its leading slash)
         tidy:outcome "succeeded" ; tidy:outcomeNote ".." ; prov:startedAtTime .. ; prov:endedAtTime .. ;
         tidy:robot .. ; tidy:startRobotX/Y/Yaw .. ; tidy:endRobotX/Y/Yaw .. ; tidy:inEpisode .. ;
         prov:wasDerivedFrom tidyid:log/<log>/tidy/actions/<i>, tidyid:log/<log>/tidy/actions/<j> .
+    tidyid:log/<log> tidy:detectionCount 331 ; tidy:firstDetectionTime .. ; tidy:lastDetectionTime .. .
+    tidyid:summary/<log>/Bottle a tidy:ClassSummary ; tidy:summarisedClass tidy:Bottle ;
+        tidy:detectionCount 12 ; tidy:firstDetectionTime .. ; tidy:lastDetectionTime .. ;
+        tidy:latestDetection tidyid:detection/<log>/detections/<i>-<k> .
+
+The summary (one node per detected class, ~3% of a log's triples) lets the memory queries (last_seen,
+latest_patrol_detections) skip logs without reading their detections; it is in the log's graph, so forget and
+re-ingest keep it consistent with no other bookkeeping. ``tidy:detectionCount`` on the log (0 when none)
+marks a summarised log: the queries read every detection of a graph without it (an older ingest).
 
 The robot of a detection is its episode's (``?d tidy:inEpisode/tidy:robot ?robot``; every detection has an
 episode, the log itself being episode 0), and a message is named by its log, topic and index (its log
@@ -59,7 +68,9 @@ T = {name: str(getattr(tidy, name)) for name in (
     "Detection", "LogMessage", "Log", "Episode", "Patrol", "TidyTask", "Robot", "detectedClass", "x", "y", "z",
     "confidence", "robot", "robotX", "robotY", "robotYaw", "inEpisode", "inLog", "logFile", "topic",
     "messageIndex", "logTime", "ActionEvent", "actionName", "actionArguments", "actionIndex", "outcome",
-    "outcomeNote", "startRobotX", "startRobotY", "startRobotYaw", "endRobotX", "endRobotY", "endRobotYaw")}
+    "outcomeNote", "startRobotX", "startRobotY", "startRobotYaw", "endRobotX", "endRobotY", "endRobotYaw",
+    "ClassSummary", "summarisedClass", "detectionCount", "firstDetectionTime", "lastDetectionTime",
+    "latestDetection")}
 EPISODE_CLASSES = {"patrol": T["Patrol"], "tidy": T["TidyTask"], "task": T["TidyTask"]}
 
 
@@ -205,9 +216,50 @@ def log_triples(log: LogIdentity, robot: str, placed: Placed, episodes: Iterable
             f"{D} {rx} {rxs[i]} .\n{D} {ry} {rys[i]} .\n"
             f"{D} {ryaw} {ryaws[i]} .\n{D} {p_ep} {episode_iris[episode]} .\n"
             f"{D} {DERIVED_FROM} {M} .")
+    add(_summary_text(log, placed, stamps))
     if actions:
         add(_action_text(log, R, actions, seen))
     add("")
+    return "\n".join(out)
+
+
+def summary_iri(log: LogIdentity, cls: str) -> str:
+    """The class summary of a log: named by the log and the class IRI's local name (its fragment)."""
+    local = cls.rsplit("#", 1)[-1] if "#" in cls else cls.rstrip("/").rsplit("/", 1)[-1]
+    return f"<{ID}summary/{segment(log.log_id)}/{segment(local)}>"
+
+
+def _summary_text(log: LogIdentity, placed: Placed, stamps: list[str]) -> str:
+    """The log's detection summary (in its own graph, so forget and re-ingest keep it consistent): on the
+    log its detection count (0 when none: the mark of a summarised log) and first/last detection time; per
+    detected class a tidy:ClassSummary with count, first/last time and the latest detection (ties: the
+    IRI that sorts first, as ``ORDER BY DESC(?time) ?detection``). Times are compared as their literal
+    text (fixed-width UTC at ms precision sorts as time), so two stamps in one millisecond tie as in SPARQL."""
+    L = log.iri
+    out = [f"{L} {T['detectionCount']} \"{len(stamps)}\"{_INT} ."]
+    if not stamps:
+        return "\n".join(out)
+    seg_log = segment(log.log_id)
+    per: dict[str, list] = {}  # class -> [count, first, last, latest detection IRI]
+    for i, (cls, stamp) in enumerate(zip(placed.cls, stamps)):
+        D = f"<{ID}detection/{seg_log}/{segment(placed.topic[i])}/{placed.message_index[i]}-{placed.k[i]}>"
+        s = per.get(cls)
+        if s is None:
+            per[cls] = [1, stamp, stamp, D]
+            continue
+        s[0] += 1
+        if stamp < s[1]:
+            s[1] = stamp
+        if stamp > s[2] or (stamp == s[2] and D < s[3]):
+            s[2], s[3] = stamp, D
+    out.append(f"{L} {T['firstDetectionTime']} {min(stamps)} .\n{L} {T['lastDetectionTime']} {max(stamps)} .")
+    for cls in sorted(per):
+        n, first, last, latest = per[cls]
+        S = summary_iri(log, cls)
+        out.append(f"{S} {RDF_TYPE} {T['ClassSummary']} .\n"
+                   f"{S} {T['summarisedClass']} <{cls}> .\n{S} {T['detectionCount']} \"{n}\"{_INT} .\n"
+                   f"{S} {T['firstDetectionTime']} {first} .\n{S} {T['lastDetectionTime']} {last} .\n"
+                   f"{S} {T['latestDetection']} {latest} .")
     return "\n".join(out)
 
 

@@ -745,6 +745,16 @@ def forget(store: Store, log: str | os.PathLike[str]) -> NamedNode:
 
     Raises :class:`~kb.errors.UsageError` when no such log is in the store.
     """
+    graph = log_graph(store, log)
+    store.drop_graph(graph)
+    return graph
+
+
+def log_graph(store: Store, log: str | os.PathLike[str]) -> NamedNode:
+    """The episodic graph of an ingested log (as for :func:`forget`), changing nothing.
+
+    Raises :class:`~kb.errors.UsageError` when no such log is in the store.
+    """
     from kb.errors import UsageError
 
     text = str(log)
@@ -759,5 +769,4 @@ def forget(store: Store, log: str | os.PathLike[str]) -> NamedNode:
         graph = graphs.episodic(text.removeprefix("episodic/"))
     if graph not in store.graphs():
         raise UsageError(f"{text}: no ingested log with graph {graphs.short_name(graph)} in the store")
-    store.drop_graph(graph)
     return graph

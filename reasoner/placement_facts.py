@@ -164,6 +164,8 @@ def learn_placements(store: Store, *, engine: str = "fast", k: int = DEFAULT_K, 
                      min_days: int = MIN_CLUSTER_DAYS, reg_covar: float = REG_COVAR, device=None) -> FitSummary:
     """Fit every class on its detections in [since, until) and replace ``graphs.PLACEMENT`` with the models.
 
+    When no class could be fitted (no detections in the window) the placement graph is left as it was.
+
     ``before`` is the old name of ``until``. ``half_life`` (days, fast engine only) weights each
     detection by ``0.5 ** (age / half_life)``, the age counted from the newest detection used (or from
     ``until`` when given), so the map follows habits that change. ``k`` scales the planner costs.
@@ -249,7 +251,8 @@ def learn_placements(store: Store, *, engine: str = "fast", k: int = DEFAULT_K, 
             n_clusters += 1
         offset += len(keep)
         dropped += mix.n_components - len(keep)
-    store.replace_graph(graphs.PLACEMENT, triples)
+    if classes:  # nothing learned (an empty window, no memory): keep the models there are
+        store.replace_graph(graphs.PLACEMENT, triples)
     steps["write"] = time.perf_counter() - t
     skipped = tuple(sorted(c.rsplit("#", 1)[-1] for c, s in data.items() if len(s) < MIN_SAMPLES))
     used = [data[c] for c in classes]

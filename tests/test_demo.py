@@ -39,3 +39,19 @@ def test_demo_writes_the_action_log(report) -> None:
     ends = [m for m in msgs if m["event"] == "action_end"]
     assert [m["action"] for m in ends] == ["move-to", "pick", "move-to", "open", "place", "close"]
     assert all(m["outcome"] == "succeeded" for m in ends)
+
+
+def test_cli_demo_uses_the_store_it_is_given(tmp_path, capsys, monkeypatch) -> None:
+    """`tidykb --store S demo` ingests into S (as `make demo` asks), not into DIR/store."""
+    from kb import graphs
+    from kb.store import open_store
+    from tidykb.cli import main
+
+    monkeypatch.delenv("TIDYKB_STORE", raising=False)
+    store, out = tmp_path / "kb", tmp_path / "out"
+    assert main(["-q", "--store", str(store), "demo", "--days", "8", "--no-execute", "-o", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "plan (" in printed and "(:action" not in printed
+    assert not (out / "store").exists() and (out / "plan" / "plan.txt").is_file()
+    with open_store(str(store)) as s:
+        assert s.count(graphs.PLACEMENT) > 0 and len([g for g in s.graphs() if "/episodic/" in g.value]) == 8

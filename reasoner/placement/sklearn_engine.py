@@ -40,6 +40,10 @@ def init_from_labels(x: np.ndarray, labels: np.ndarray, k: int, covariance_type:
     else:
         var = resp.T @ (x * x) / nk[:, None] - means ** 2 + reg_covar
         prec = 1.0 / (var if covariance_type == "diag" else var.mean(1))
+    if covariance_type in ("full", "tied"):
+        # inv() of a covariance that is almost exactly reg_covar * I (every point its own component) is off
+        # symmetric by ~1e-3 after the 1e6 blow-up, and sklearn then rejects it as not symmetric.
+        prec = (prec + np.swapaxes(prec, -1, -2)) / 2
     # nk / nk.sum(), not nk / n: with the +10 eps a single component would weigh 1 + 1e-15, and
     # sklearn rejects user weights outside [0, 1].
     return nk / nk.sum(), means, prec

@@ -19,6 +19,7 @@ from kb.vocab import RDF, XSD, individual, tidy
 from reasoner import resolution as r
 from reasoner import semantic_map as sm
 from tidykb.cli import main
+from tidykb.cli.query import shorten
 
 FRIDGE = sm.furniture_iri("fridge").value
 CUPBOARD = sm.furniture_iri("cupboard").value
@@ -237,7 +238,8 @@ def test_tidykb_explain_bottle(tmp_path: Path, capsys: pytest.CaptureFixture[str
     out = capsys.readouterr().out
     first = out.splitlines()[0]
     assert first.startswith("Bottle -> fridge_shelf_2 (fridge): rule local; p = 0.7")
-    assert cluster_iri("Bottle", 1) in out and "Bottle-Refrigerator" in out
+    # The facts behind it, as prefixed names (the JSON output keeps full IRIs).
+    assert shorten(cluster_iri("Bottle", 1)) in out and "Bottle-Refrigerator" in out
     table = out.split("\n\n", 1)[1].splitlines()
     assert table[0].split()[:3] == ["#", "place", "p"] and "fridge_shelf_2 (fridge)" in table[1]
 

@@ -14,7 +14,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "demo", help=HELP,
         description="Simulate DAYS days (fast mode) with bottle_1 left on the coffee table before the last "
-                    "patrol, ingest the logs into a fresh store in DIR, export the semantic map, learn the "
+                    "patrol, ingest the logs into a store (DIR/store, or the one --store names before the verb), "
+                    "export the semantic map, learn the "
                     "placements, find the misplaced objects, plan the tidy-up of the bottle and execute it in "
                     "the MuJoCo home; prints the plan, the physically checked outcome, the pictures and the "
                     "time of each stage.")
@@ -43,15 +44,23 @@ def _progress(quiet: bool):
 
 
 def run(args: argparse.Namespace) -> int:
+    from kb.store import open_store
     from reasoner.demo import run_demo
 
     out = Path(args.out)
     for name in ("grasp_failure_rate", "door_stuck_rate"):
         if not 0.0 <= getattr(args, name) <= 1.0:
             raise UsageError(f"--{name.replace('_', '-')} must be between 0 and 1")
-    report = run_demo(out, days=args.days, seed=args.seed, execute_in_sim=not args.no_execute,
-                      progress=_progress(args.quiet), occupy=args.occupy,
-                      grasp_failure_rate=args.grasp_failure_rate, door_stuck_rate=args.door_stuck_rate)
+    # An explicit --store is honoured (re-running into it is safe: each log's graph is replaced, the
+    # placement graph relearned); without one the demo keeps its own store in DIR/store.
+    store = open_store(args.store) if args.store else None
+    try:
+        report = run_demo(out, days=args.days, seed=args.seed, execute_in_sim=not args.no_execute, store=store,
+                          progress=_progress(args.quiet), occupy=args.occupy,
+                          grasp_failure_rate=args.grasp_failure_rate, door_stuck_rate=args.door_stuck_rate)
+    finally:
+        if store is not None:
+            store.close()
     for line in report.lines:
         print(line)
     print("misplaced on the latest patrol: " + (", ".join(report.misplaced) or "none"))

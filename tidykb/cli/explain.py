@@ -3,13 +3,17 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 
 from kb import bootstrap
 from kb.errors import UsageError
 from reasoner import resolution
 from tidykb.cli._common import note, store_from
+from tidykb.cli.query import shorten
 
+# IRIs inside the explanation's sentences, shown as prefixed names like the other tables (JSON keeps them whole).
+_IRI = re.compile(r"https?://[^\s,;()<>\"]+")
 HELP = "where objects of a class belong here, with the facts and the rule behind it"
 
 
@@ -51,11 +55,12 @@ def run(args: argparse.Namespace) -> int:
 
 
 def render_table(result: resolution.Resolution) -> str:
-    lines = list(result.explanation)
+    lines = [_IRI.sub(_short, line) for line in result.explanation]
     if result.candidates:
         header = ("#", "place", "p", "cost", "source", "samples", "borrowed", "prior", "spot")
-        rows = [(str(i), c.label or c.place_iri, f"{c.probability:.3f}", str(c.cost), c.source, f"{c.evidence:.1f}",
-                 f"{c.borrowed:.1f}", f"{c.prior_mass:.1f}", resolution.local_name(c.spot) if c.spot else "-")
+        rows = [(str(i), c.label or _short_iri(c.place_iri), f"{c.probability:.3f}", str(c.cost), c.source,
+                 f"{c.evidence:.1f}", f"{c.borrowed:.1f}", f"{c.prior_mass:.1f}",
+                 resolution.local_name(c.spot) if c.spot else "-")
                 for i, c in enumerate(result.candidates, start=1)]
         widths = [max(len(r[j]) for r in [header, *rows]) for j in range(len(header))]
         lines.append("")
@@ -63,3 +68,13 @@ def render_table(result: resolution.Resolution) -> str:
             lines.append("  ".join(v.rjust(w) if j in (0, 2, 3, 5, 6, 7) else v.ljust(w)
                                    for j, (v, w) in enumerate(zip(r, widths))).rstrip())
     return "\n".join(lines) + "\n"
+
+
+def _short_iri(iri: str) -> str:
+    """tidyid:placement/Bottle/... for a known namespace; the IRI itself otherwise."""
+    name = shorten(iri)
+    return iri if name.startswith("<") else name
+
+
+def _short(match: re.Match[str]) -> str:
+    return _short_iri(match.group(0))

@@ -4,7 +4,7 @@ from __future__ import annotations
 import argparse
 
 from kb import graphs
-from kb.ingest import forget
+from kb.ingest import log_graph
 from tidykb.cli._common import note, store_from
 
 HELP = "remove ingested logs from episodic memory"
@@ -19,7 +19,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     with store_from(args) as store:
-        for log in args.logs:
-            graph = forget(store, log)
+        # Every LOG is found before any is removed: a typo in the third one must not leave the first two gone.
+        found = {log: log_graph(store, log) for log in args.logs}
+        for log, graph in found.items():
+            if graph in store.graphs():  # the same log named twice (file and id) is removed once
+                store.drop_graph(graph)
             note(args, f"{log}: removed graph {graphs.short_name(graph)}")
     return 0

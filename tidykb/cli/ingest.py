@@ -8,6 +8,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from kb import bootstrap
 from kb.errors import EXIT_DATA_LOST, EXIT_FAILURE, EXIT_OK, InputError, UsageError
 from kb.ingest import IngestOptions, IngestReport, LabelMap, ingest_many
 from tidykb.cli._common import store_from
@@ -53,6 +54,8 @@ def run(args: argparse.Namespace) -> int:
     failed, lost = 0, 0
     kept_messages = lost_messages = 0
     with store_from(args) as store:
+        # The detector labels live in the packaged ontology: a fresh store gets it, as for learn and where.
+        bootstrap.ensure_ontology(store)
         try:
             labels = LabelMap.from_store(store)
         except UsageError:

@@ -60,6 +60,12 @@ def run(args: argparse.Namespace) -> int:
                                    until=args.until, half_life=args.half_life, max_components=args.max_components,
                                    min_weight=args.min_weight)
         models = stored_places(store)
+    if not summary.classes:  # nothing learned, nothing written: the models shown would be the old ones
+        if summary.skipped:
+            note(args, f"skipped (fewer than 2 detections): {', '.join(summary.skipped)}")
+        print("tidykb: no detections in memory" + (" in that window" if args.since or args.until else "")
+              + "; the placement models are unchanged", file=sys.stderr)
+        return EXIT_FAILURE
     if args.format == "json":
         json.dump({"classes": summary.classes, "clusters": summary.clusters, "samples": summary.samples,
                    "dropped_clusters": summary.dropped_clusters, "skipped": list(summary.skipped),
@@ -74,9 +80,6 @@ def run(args: argparse.Namespace) -> int:
         sys.stdout.write(render(summary, models))
     if summary.skipped:
         note(args, f"skipped (fewer than 2 detections): {', '.join(summary.skipped)}")
-    if not summary.classes:
-        note(args, "no detections in memory" + (" in that window" if args.since or args.until else ""))
-        return EXIT_FAILURE
     note(args, "took " + ", ".join(f"{k} {v:.2f} s" for k, v in summary.seconds.items()))
     return EXIT_OK
 

@@ -135,7 +135,8 @@ def run_locate(args: argparse.Namespace) -> int:
     with store_from(args) as store:
         (where,) = locate(store, [point], tolerance=tolerance)
     if where.node is None:
-        note(args, f"({args.x}, {args.y}, {args.z}) is in no region or furniture of the map")
+        # The reason for exit 1: an error line, not a note that --quiet would swallow.
+        print(f"tidykb: ({args.x}, {args.y}, {args.z}) is in no region or furniture of the map", file=sys.stderr)
         return EXIT_FAILURE
     lines = [("relation", "node", "label", "class"), ("at", short(where.node), where.label or "", short(where.cls))]
     lines += [(c.relation, short(c.iri), c.label or "", short(c.cls)) for c in where.chain]

@@ -10,7 +10,7 @@ import argparse
 import sys
 
 from kb.errors import EXIT_OK
-from tidykb.cli._common import open_output, store_from
+from tidykb.cli._common import note, open_output, store_from
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -93,7 +93,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                          description="Write the store's ontology as one OWL document: Turtle (.ttl) or RDF/XML "
                                      "(.owl, .rdf), with an owl:Ontology header, declarations and prefixes.")
     p.add_argument("-o", "--output", metavar="FILE", required=True, help="FILE.ttl, FILE.owl, or - for stdout")
-    p.add_argument("--format", metavar="FMT", default=None, help="ttl or rdf (needed for -)")
+    p.add_argument("--format", metavar="FMT", default=None, help="ttl or rdf (default: from FILE; Turtle for -)")
     p.add_argument("--include-map", action="store_true",
                    help="also the semantic map's individuals (as owl:NamedIndividual)")
     p.set_defaults(func=run_export)
@@ -168,11 +168,12 @@ def run_show(args: argparse.Namespace) -> int:
 
 def run_export(args: argparse.Namespace) -> int:
     api = _api()
-    fmt = api.export_format(args.output, args.format)
+    # On stdout there is no extension to go by: Turtle, as `tidykb map export -o -` writes.
+    fmt = api.export_format(args.output, args.format or ("ttl" if args.output == "-" else None))
     with store_from(args) as store:
         data = api.export(store, fmt, include_map=args.include_map)
     with open_output(args.output) as out:
         out.write(data)
     if args.output not in (None, "-"):
-        print(f"wrote {args.output} ({api.EXPORT_FORMATS[fmt]}, {len(data)} bytes)", file=sys.stderr)
+        note(args, f"wrote {args.output} ({api.EXPORT_FORMATS[fmt]}, {len(data)} bytes)")
     return EXIT_OK

@@ -2,11 +2,13 @@
 from __future__ import annotations
 
 import argparse
+import sys
+import tempfile
 from pathlib import Path
 
 from kb import bootstrap
 from kb.errors import EXIT_FAILURE, EXIT_OK, UsageError
-from tidykb.cli._common import note, store_from
+from tidykb.cli._common import open_output, store_from
 
 HELP = "draw the KB's knowledge as pictures (placement maps)"
 
@@ -21,7 +23,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "PNG. With --all: every class, one file each into -o DIR, or one grid if -o ends in .png.")
     placement.add_argument("cls", metavar="CLASS", nargs="?", help="tidy:Bottle, Bottle, bottle or 'wine glass'")
     placement.add_argument("--all", action="store_true", help="every class with a model")
-    placement.add_argument("-o", "--output", required=True, metavar="FILE.png|DIR", help="where to write")
+    placement.add_argument("-o", "--output", required=True, metavar="FILE.png|DIR|-",
+                           help="where to write (- : one class's PNG on stdout)")
     placement.add_argument("--dpi", type=int, default=150)
     placement.set_defaults(func=run_placement)
 
@@ -33,10 +36,14 @@ def run_placement(args: argparse.Namespace) -> int:
 
     if bool(args.cls) == bool(args.all):
         raise UsageError("give a CLASS or --all")
+    if args.all and args.output == "-":
+        raise UsageError("--all writes several pictures: -o DIR or -o FILE.png, not -")
     out = Path(args.output)
     with store_from(args) as store:
         bootstrap.ensure_ontology(store)
         if not args.all:
+            if args.output == "-":
+                return _plot_to_stdout(store, class_iri(args.cls), args)
             if out.suffix.lower() != ".png":
                 raise UsageError(f"{args.output}: the picture is a PNG; name it FILE.png")
             if not out.parent.exists():
@@ -45,13 +52,13 @@ def run_placement(args: argparse.Namespace) -> int:
             try:
                 plot.plot_class(store, cls, out, dpi=args.dpi)
             except LookupError:
-                note(args, f"tidykb: no placement model for {local_name(cls)}: run `tidykb learn` first")
+                _no_model(local_name(cls))
                 return EXIT_FAILURE
             print(out)
             return EXIT_OK
         models = stored_places(store)
         if not models:
-            note(args, "tidykb: no placement models in the store: run `tidykb learn` first")
+            print("tidykb: no placement models in the store: run `tidykb learn` first", file=sys.stderr)
             return EXIT_FAILURE
         if out.suffix.lower() == ".png":
             if not out.parent.exists():
@@ -62,4 +69,25 @@ def run_placement(args: argparse.Namespace) -> int:
         out.mkdir(parents=True, exist_ok=True)
         for cls in sorted(models, key=local_name):
             print(plot.plot_class(store, cls, out / f"placement_{local_name(cls)}.png", dpi=args.dpi))
+    return EXIT_OK
+
+
+def _no_model(name: str) -> None:
+    # An error, not a note: it explains exit 1 and must not vanish with --quiet.
+    print(f"tidykb: no placement model for {name}: run `tidykb learn` first", file=sys.stderr)
+
+
+def _plot_to_stdout(store, cls: str, args: argparse.Namespace) -> int:
+    """``-o -``: render into a private temporary file (matplotlib picks the format by name), then stdout."""
+    from reasoner.placement import plot
+    from reasoner.resolution import local_name
+
+    with tempfile.TemporaryDirectory(prefix="tidykb-plot-") as tmp:
+        try:
+            png = plot.plot_class(store, cls, Path(tmp) / "placement.png", dpi=args.dpi)
+        except LookupError:
+            _no_model(local_name(cls))
+            return EXIT_FAILURE
+        with open_output("-") as out:
+            out.write(png.read_bytes())
     return EXIT_OK

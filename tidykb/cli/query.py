@@ -135,7 +135,9 @@ def shorten(iri: str) -> str:
     for prefix, namespace in PREFIXES.items():
         if iri.startswith(namespace) and len(namespace) > len(PREFIXES.get(best, "")):
             local = iri[len(namespace):]
-            if local and all(c.isalnum() or c in "_-." for c in local):
+            # "/" too: individuals are paths under tidyid: (tidyid:detection/<log>/...); a table is for
+            # reading, not for parsing back as Turtle.
+            if local and all(c.isalnum() or c in "_-./" for c in local):
                 best = prefix
     return f"{best}:{iri[len(PREFIXES[best]):]}" if best else f"<{iri}>"
 

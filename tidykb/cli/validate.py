@@ -57,10 +57,5 @@ def run(args: argparse.Namespace) -> int:
 
 
 def render_graph(graph: NamedNode) -> str:
-    """The short name a user can pass back to --graph."""
-    for alias, iri in graphs.ALIASES.items():
-        if iri == graph:
-            return alias
-    if graphs.is_episodic(graph):
-        return "episodic/" + graph.value.removeprefix(graphs.EPISODIC_PREFIX)
-    return graph.value
+    """The short name a user can pass back to --graph (file/NAME too, as `tidykb load` names them)."""
+    return graphs.short_name(graph)

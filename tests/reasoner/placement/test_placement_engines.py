@@ -89,3 +89,12 @@ def test_unknown_engine_and_weights_on_sklearn_are_refused(samples):
 def test_too_small_classes_are_left_out():
     out = fit_placements({"one": np.zeros((1, 3)), "two": np.array([[0.0, 0, 0], [1.0, 1, 1]])})
     assert list(out) == ["two"] and out["two"].n_components <= 2
+
+
+def test_sklearn_fits_a_component_per_point():
+    # Every point its own tied component: the covariance is reg_covar * I up to rounding, and its inverse
+    # used to come out asymmetric enough for sklearn to refuse it ("should be symmetric, positive-definite").
+    x = np.random.default_rng(0).normal(size=(8, 3)) * [0.3, 0.3, 0.05] + [2.8, 3.4, 0.87]
+    (model,) = fit_placements({"few": x}, engine="sklearn").values()
+    assert np.isfinite(model.bic)
+    assert any(c.n_components == 8 and c.covariance_type == "tied" and np.isfinite(c.bic) for c in model.candidates)

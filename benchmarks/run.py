@@ -3,9 +3,8 @@
     .venv/bin/python benchmarks/run.py [--scale] [--only STAGE ...] [--skip STAGE ...] [--quick]
 
 Stages (in order): ingest, queries, learning, planning, sim, demo, recovery, server, and with ``--scale``
-the 100x memory (benchmarks/scale.py). Each stage is a module of benchmarks/ and a function called here;
-where a module has no ``run()`` yet, an adapter below calls what it has. Machines are shared and noisy,
-so each figure is either a ratio against a baseline measured in the same run or a median over repeated
+the 100x memory (benchmarks/scale.py). Each stage is a module of benchmarks/ and its ``run()`` called
+here. Machines are shared and noisy, so each figure is either a ratio against a baseline measured in the same run or a median over repeated
 runs shown with [min, max]. The table is printed and written, with the machine description and the
 details of each stage, to ``benchmarks/results/latest.md`` (and ``latest.json``).
 
@@ -16,7 +15,6 @@ planning tasks are ``reasoner.planning.examples``.
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
 import os
 import shutil
@@ -58,22 +56,11 @@ def _ms(ms: float) -> str:
     return f"{ms:.0f} ms" if ms >= 10 else f"{ms:.1f} ms"
 
 
-def _module(name: str):
-    try:
-        return importlib.import_module(f"benchmarks.{name}")
-    except ModuleNotFoundError as err:
-        if err.name in (f"benchmarks.{name}",):
-            return None
-        raise
-
-
 # -- ingest -------------------------------------------------------------------------------------------------
 def stage_ingest(ctx: dict) -> list[Row]:
-    mod = _module("ingest")
-    if mod is not None and hasattr(mod, "run"):
-        f = mod.run(days=41, data=ctx["data"], repeat=ctx["repeat_ingest"])
-    else:
-        f = _ingest_adapter(ctx["data"], ctx["repeat_ingest"])
+    from benchmarks import ingest
+
+    f = ingest.run(days=41, data=ctx["data"], repeat=ctx["repeat_ingest"])
     ctx["details"]["ingest"] = f
     runs = f.get("oxigraph_disk_runs_s") or [f["oxigraph_disk_s"]]
     note = (f"{f.get('detections', '?')} detections, {f.get('triples', '?')} triples; counts "
@@ -86,51 +73,6 @@ def stage_ingest(ctx: dict) -> list[Row]:
         rows.append(Row("ingest 41 days: Oxigraph in memory vs rdflib", _s(f["rdflib_s"]), _s(f["oxigraph_memory_s"]),
                         f"{f['rdflib_s'] / f['oxigraph_memory_s']:.1f}x"))
     return rows
-
-
-def _ingest_adapter(data: Path, n: int) -> dict:
-    """benchmarks/ingest.py without run(): its two measurements (embedded on disk, rdflib), here."""
-    import rdflib
-    from pyoxigraph import NamedNode
-
-    from kb.bootstrap import ensure_ontology
-    from kb.ingest import LabelMap, build_log_graph, ingest_many
-    from kb.store import open_store
-
-    files = sorted(data.glob("*.mcap"))
-    tmp = tempfile.TemporaryDirectory(prefix="tidykb-ingest-")
-    made: list = []
-    labels = None
-
-    def disk():
-        nonlocal labels
-        store = open_store(str(Path(tmp.name) / f"s{len(made)}"))
-        ensure_ontology(store)
-        labels = labels or LabelMap.from_store(store)
-        t0 = time.perf_counter()
-        reports = ingest_many(store, files, labels=labels)
-        store.close()
-        made.append((time.perf_counter() - t0, reports))
-
-    def in_rdflib():
-        ds = rdflib.Dataset()
-        for f in files:
-            built = build_log_graph(f, labels)
-            ds.graph(rdflib.URIRef(built.graph.value)).parse(data=built.ntriples, format="nt")
-        return ds
-
-    for _ in range(n):
-        disk()
-    runs = [t for t, _ in made]
-    timing, ds = repeat(in_rdflib, max(1, n // 2))
-    reports = made[-1][1]
-    expected = {r.graph: r.triples for r in reports}
-    in_rdf = {str(g.identifier): len(g) for g in ds.graphs() if str(g.identifier) in expected}
-    tmp.cleanup()
-    import statistics
-    return {"oxigraph_disk_s": statistics.median(runs), "oxigraph_disk_runs_s": runs, "rdflib_s": timing.median,
-            "detections": sum(r.detections for r in reports), "triples": sum(expected.values()),
-            "counts_ok": in_rdf == expected}
 
 
 # -- memory queries -----------------------------------------------------------------------------------------
@@ -163,11 +105,9 @@ def stage_queries(ctx: dict) -> list[Row]:
 
 # -- learning -------------------------------------------------------------------------------------------------
 def stage_learning(ctx: dict) -> list[Row]:
-    mod = _module("learning")
-    if mod is not None and hasattr(mod, "run"):
-        f = mod.run(repeat=ctx["repeat_learning"], log=None)
-    else:
-        f = _learning_adapter(mod, ctx["repeat_learning"])
+    from benchmarks import learning
+
+    f = learning.run(repeat=ctx["repeat_learning"], log=None)
     ctx["details"]["learning"] = f
     fast, sk, agree = f["fast_wall_s"], f["sklearn_wall_s"], f["agreement"]
     runs = f.get("fast_runs_s")
@@ -175,34 +115,6 @@ def stage_learning(ctx: dict) -> list[Row]:
     return [Row("learning: placement sweep, fast engine vs naive scikit-learn", _s(sk), ours, f"{sk / fast:.1f}x",
                 f"agreement {agree:.3f} of classes (same k, covariance, BIC within 0.1%); "
                 f"{f.get('classes', '?')} classes, {f.get('detections', '?')} detections; sklearn 1 run")]
-
-
-def _pick(f: dict, *names):
-    for n in names:
-        if n in f:
-            return f[n]
-    raise KeyError(f"none of {names} in the learning figures ({sorted(f)})")
-
-
-def _learning_adapter(mod, n: int) -> dict:
-    """benchmarks/learning.py without run(): its measurement (fast engine median, one sklearn sweep)."""
-    import torch
-
-    from reasoner.placement import fit_placements
-    from reasoner.placement.synthetic import make_memory
-
-    torch.set_num_threads(1)
-    memory = make_memory(seed=0)
-    samples = {c: m.points for c, m in memory.items()}
-    fast = lambda: fit_placements(samples, engine="fast", max_components=8, seed=0, threads=1)  # noqa: E731
-    fast()  # first run: kernels, allocations
-    timing, fast_out = repeat(fast, n)
-    t0 = time.perf_counter()
-    ref = fit_placements(samples, engine="sklearn", max_components=8, seed=0)
-    sk = time.perf_counter() - t0
-    return {"classes": len(samples), "detections": sum(len(x) for x in samples.values()),
-            "fast_wall_s": timing.median, "fast_runs_s": timing.runs, "sklearn_wall_s": sk,
-            "agreement": mod.agreement(fast_out, ref)}
 
 
 # -- planning -------------------------------------------------------------------------------------------------
@@ -300,10 +212,9 @@ def stage_demo(ctx: dict) -> list[Row]:
 
 # -- tidy recovery --------------------------------------------------------------------------------------------
 def stage_recovery(ctx: dict) -> list[Row]:
-    mod = _module("tidy_recovery")
-    if mod is None or not hasattr(mod, "run"):
-        return [Row("tidy recovery rate", "", "", "", "benchmarks/tidy_recovery.py not there yet: skipped")]
-    f = mod.run(episodes=ctx["recovery_episodes"], seed=0)
+    from benchmarks import tidy_recovery
+
+    f = tidy_recovery.run(episodes=ctx["recovery_episodes"], seed=0)
     ctx["details"]["recovery"] = f
     return [Row(f"tidy recovery: success rate under injected failures ({f['episodes']} episodes, seed 0)", "",
                 f"{f['succeeded']}/{f['episodes']} ({f['rate']:.2f})", "",

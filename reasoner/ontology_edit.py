@@ -126,6 +126,14 @@ def _nearest(name: str, candidates: Iterable[str], n: int = 3) -> str:
     return f"; did you mean {', '.join(lowered[c] for c in close)}?" if close else ""
 
 
+_BOX_PROPERTIES = ("x", "y", "z", "yaw", "halfX", "halfY", "halfZ")
+
+
+def _box(pose: Sequence[float], extent: Sequence[float]) -> tuple[float, ...]:
+    """A pose (x, y, z, yaw) and half extents, checked, as one box for :meth:`_Workspace.set_box`."""
+    return _finite(pose, 4, "--pose X Y Z YAW") + _finite(extent, 3, "--extent HX HY HZ")
+
+
 def _check_id(ident: str, what: str) -> None:
     if not _ID.match(ident):
         raise UsageError(f"{what} id {ident!r}: use letters, digits, '.', '_', '-' (and '/' between parts)")
@@ -277,6 +285,11 @@ class _Workspace:
         # The lexical form is pyoxigraph's, so that a number reads exactly as reasoner.semantic_map writes it.
         lexical = Literal(float(value)).value
         self.abox._set_data_triple_spod(individual.storid, self.term(prop).storid, lexical, self.xsd_double)
+
+    def set_box(self, individual: Any, box: tuple[float, ...]) -> None:
+        """The oriented box of a map node: (x, y, z, yaw, halfX, halfY, halfZ), as :func:`_box` checks it."""
+        for prop, value in zip(_BOX_PROPERTIES, box):
+            self.set_double(individual, prop, value)
 
     def set_label(self, entity: Any, label: str | None) -> None:
         if label:  # a plain literal, as reasoner.semantic_map writes
@@ -444,8 +457,7 @@ def add_furniture(store: Store, ident: str, cls: str, pose: Sequence[float], ext
     default one closed door ``tidyid:door/ID`` is added with it.
     """
     _check_id(ident, "furniture")
-    x, y, z, yaw = _finite(pose, 4, "--pose X Y Z YAW")
-    hx, hy, hz = _finite(extent, 3, "--extent HX HY HZ")
+    box = _box(pose, extent)
     what = f"add-furniture {ident}"
     with _Workspace(store, with_map=True) as ws:
         iri = ws.new_individual_iri(ident, furniture_iri(ident))
@@ -455,8 +467,7 @@ def add_furniture(store: Store, ident: str, cls: str, pose: Sequence[float], ext
             raise ValidationError(f"{what}: rejected, {short(parent_room.iri)} is a {_types(ws, parent_room)}, "
                                   "not a tidy:Room")
         node = ws.create(klass, iri)
-        for prop, value in zip(("x", "y", "z", "yaw", "halfX", "halfY", "halfZ"), (x, y, z, yaw, hx, hy, hz)):
-            ws.set_double(node, prop, value)
+        ws.set_box(node, box)
         ws.set_label(node, label or ident)
         with ws.abox:
             if parent_room is not None:
@@ -492,8 +503,7 @@ def add_region(store: Store, ident: str, parent: str, relation: str, pose: Seque
     _check_id(ident, "region")
     if relation not in RELATIONS:
         raise UsageError(f"add-region {ident}: relation {relation!r} is not one of {', '.join(RELATIONS)}")
-    x, y, z, yaw = _finite(pose, 4, "--pose X Y Z YAW")
-    hx, hy, hz = _finite(extent, 3, "--extent HX HY HZ")
+    box = _box(pose, extent)
     what = f"add-region {ident}"
     with _Workspace(store, with_map=True) as ws:
         iri = ws.new_individual_iri(ident, region_iri(ident))
@@ -503,8 +513,7 @@ def add_region(store: Store, ident: str, parent: str, relation: str, pose: Seque
             raise ValidationError(f"{what}: rejected, the parent {short(up.iri)} is a {_types(ws, up)}, "
                                   "not furniture (nor a region or a room)")
         node = ws.create(klass, iri)
-        for prop, value in zip(("x", "y", "z", "yaw", "halfX", "halfY", "halfZ"), (x, y, z, yaw, hx, hy, hz)):
-            ws.set_double(node, prop, value)
+        ws.set_box(node, box)
         ws.set_label(node, label or ident)
         with ws.abox:
             ws.term(RELATIONS[relation])[node].append(up)

@@ -110,11 +110,24 @@ def inverse(a: tuple[float, float, float]) -> tuple[float, float, float]:
     return (-c * a[0] - s * a[1], s * a[0] - c * a[1], -a[2])
 
 
-def timeline(plan: PatrolPlan, start_ns: int, rng: np.random.Generator) -> PatrolTimeline:
-    """The timed stops of one patrol starting at ``start_ns``, with docking and localization errors."""
+LOCALIZATION = ("realistic", "ideal")
+
+
+def timeline(plan: PatrolPlan, start_ns: int, rng: np.random.Generator,
+             localization: str = "realistic") -> PatrolTimeline:
+    """The timed stops of one patrol starting at ``start_ns``, with docking and localization errors.
+
+    ``localization="ideal"``: the estimate is the true pose and odometry does not drift (docking still errs).
+    """
+    if localization not in LOCALIZATION:
+        raise ValueError(f"localization must be one of {', '.join(LOCALIZATION)}, not {localization!r}")
     cfg = plan.config
     motion, loc, dock, dwell = cfg["motion"], cfg["localization"], cfg["docking"], float(cfg["views"]["dwell"])
-    bias = (rng.normal(0, loc["patrol_bias_xy"]), rng.normal(0, loc["patrol_bias_xy"]), rng.normal(0, loc["patrol_bias_yaw"]))
+    # Ideal localization still draws every error, scaled to zero: the rng stream, hence docking, detector
+    # noise and all later patrols, stays the same as with realistic localization (and 1.0 * x is exact).
+    k = 1.0 if localization == "realistic" else 0.0
+    bias = (k * rng.normal(0, loc["patrol_bias_xy"]), k * rng.normal(0, loc["patrol_bias_xy"]),
+            k * rng.normal(0, loc["patrol_bias_yaw"]))
     drift = (0.0, 0.0, 0.0)
     t = start_ns + 2 * NS
     pose = plan.dock
@@ -125,11 +138,11 @@ def timeline(plan: PatrolPlan, start_ns: int, rng: np.random.Generator) -> Patro
         turn = abs(math.remainder(ayaw - pose[2], 2 * math.pi)) + abs(math.atan2(ay - pose[1], ax - pose[0]) - pose[2]) % math.pi
         t += int((dist / motion["speed"] + turn / motion["turn_rate"] + 1.0) * NS)
         true = (ax + rng.normal(0, dock["xy"]), ay + rng.normal(0, dock["xy"]), ayaw + rng.normal(0, dock["yaw"]))
-        err = (bias[0] + rng.normal(0, loc["stop_xy"]), bias[1] + rng.normal(0, loc["stop_xy"]),
-               bias[2] + rng.normal(0, loc["stop_yaw"]))
+        err = (bias[0] + k * rng.normal(0, loc["stop_xy"]), bias[1] + k * rng.normal(0, loc["stop_xy"]),
+               bias[2] + k * rng.normal(0, loc["stop_yaw"]))
         estimate = (true[0] + err[0], true[1] + err[1], math.remainder(true[2] + err[2], 2 * math.pi))
-        drift = compose(drift, (rng.normal(0, loc["odom_drift_xy"]), rng.normal(0, loc["odom_drift_xy"]),
-                                rng.normal(0, loc["odom_drift_yaw"])))
+        drift = compose(drift, (k * rng.normal(0, loc["odom_drift_xy"]), k * rng.normal(0, loc["odom_drift_xy"]),
+                                k * rng.normal(0, loc["odom_drift_yaw"])))
         odom = compose(drift, true)
         door_open = door_close = None
         if stop.door:

@@ -20,7 +20,7 @@ from sim import robot
 from sim.env import HomeEnv
 from sim.household import Habits, Household, Placement
 from sim.mcaplog import TOPIC_DOORS, DayLog
-from sim.patrol import NS, PatrolPlan, TimedStop, compose, inverse, load_plan, timeline
+from sim.patrol import LOCALIZATION, NS, PatrolPlan, TimedStop, compose, inverse, load_plan, timeline
 from sim.perception import Detection, Detector, Sensor, surface_points
 from sim.world import Home, load_home
 
@@ -67,8 +67,10 @@ def day_file_name(day: int, date: datetime) -> str:
 class _Recorder:
     """One recording's state; ``record_days`` is the public entry point."""
 
-    def __init__(self, out_dir: Path, seed: int, mode: str, start: datetime, jpeg_quality: int) -> None:
+    def __init__(self, out_dir: Path, seed: int, mode: str, start: datetime, jpeg_quality: int,
+                 localization: str = "realistic") -> None:
         self.out_dir, self.seed, self.mode, self.start = out_dir, seed, mode, start
+        self.localization = localization
         self.home: Home = load_home()
         self.habits = Habits.load()
         self.plan: PatrolPlan = load_plan(self.home)
@@ -114,7 +116,7 @@ class _Recorder:
         patrol_id = f"{t:%Y-%m-%d}/{index + 1}"
         env.reset()
         env.place(self.household.placements)
-        tl = timeline(plan, _ns(t), self.rng_patrol)
+        tl = timeline(plan, _ns(t), self.rng_patrol, self.localization)
         dock = plan.dock
         log.log_patrol_event(tl.start_ns, {"event": "patrol_start", "patrol": patrol_id, "day": day, "index": index})
         log.log_tf(tl.start_ns, (0.0, 0.0, 0.0), dock, float(env.joint(robot.TORSO_JOINT)), 0.0, 0.3)
@@ -184,7 +186,8 @@ class _Recorder:
 def record_days(out_dir: str | Path, days: int = 41, seed: int = 0, mode: str = "fast",
                 start: datetime = DEFAULT_START, *, final_misplacements: Iterable[tuple[str, str]] = (),
                 patrols_per_day: int | None = None, habit_changes: Mapping[int, Habits | dict] | None = None,
-                jpeg_quality: int = 85, progress: Callable[[int, int], None] | None = None) -> RecordingSummary:
+                jpeg_quality: int = 85, progress: Callable[[int, int], None] | None = None,
+                localization: str = "realistic") -> RecordingSummary:
     """Simulate ``days`` days from ``start`` (UTC midnight) and write them to ``out_dir``.
 
     Writes ``dayNN_YYYY-MM-DD.mcap`` per day and ``truth.json`` (true object positions per patrol, the
@@ -197,15 +200,20 @@ def record_days(out_dir: str | Path, days: int = 41, seed: int = 0, mode: str = 
     to the habits the household follows from that day on (a ``Habits``, e.g. ``Habits.load().with_classes(...)``,
     or its raw dict; only the classes' rules are used): the truth file then lists them under
     ``habit_changes``, and placements are unusual by the habits in force. Without it nothing changes.
+    ``localization`` is ``realistic`` (the logged map->odom carries the SLAM-like error of ``patrol.yaml``)
+    or ``ideal`` (the logged pose is the true pose, no odometry drift; everything else is drawn the same,
+    so only the TF differs); the truth file says which (``load_truth`` reads a missing entry as realistic).
     """
     if mode not in MODES:
         raise ValueError(f"mode must be one of {', '.join(MODES)}, not {mode!r}")
+    if localization not in LOCALIZATION:
+        raise ValueError(f"localization must be one of {', '.join(LOCALIZATION)}, not {localization!r}")
     if days < 1:
         raise ValueError("days must be at least 1")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     start = start.astimezone(timezone.utc).replace(hour=0, minute=0, second=0, microsecond=0)
-    rec = _Recorder(out, seed, mode, start, jpeg_quality)
+    rec = _Recorder(out, seed, mode, start, jpeg_quality, localization)
     times = rec.plan.times[: patrols_per_day or len(rec.plan.times)]
     forced = list(final_misplacements)
     for obj, region in forced:
@@ -241,6 +249,8 @@ def record_days(out_dir: str | Path, days: int = 41, seed: int = 0, mode: str = 
     truth = {
         "format": TRUTH_FORMAT, "seed": seed, "mode": mode, "start": start.strftime("%Y-%m-%dT%H:%M:%SZ"),
         "days": days, "home": rec.home.name, "files": [p.name for p in summary.files],
+        # Written only when not the default, so that default recordings keep their bytes.
+        **({"localization": localization} if localization != "realistic" else {}),
         "habits": initial_habits.raw,
         **({"habit_changes": [{"day": d, "habits": h.raw} for d, h in sorted(changes.items())]} if changes else {}),
         "unusual_placements": sorted(rec.unusual_log.values(), key=lambda e: (e["patrols"][0], e["object"])),
@@ -262,4 +272,5 @@ def load_truth(path: str | Path) -> dict:
     data = json.loads(Path(path).read_text())
     if data.get("format") != TRUTH_FORMAT:
         raise ValueError(f"{path}: not a {TRUTH_FORMAT} file")
+    data.setdefault("localization", "realistic")
     return data

@@ -13,7 +13,7 @@ motion:
   turn_rate: 1.0        # rad/s
   door_open_angle: 1.75 # rad, the robot opens fridge and cupboard doors to look inside
   door_time: 4.0        # s to open (and again to close) a door
-localization:           # the logged map->odom carries these errors; ground truth is in truth.json
+localization:           # the logged map->odom carries these errors (zeroed by localization="ideal"); truth: truth.json
   patrol_bias_xy: 0.03  # m, per patrol (AMCL-like slowly varying error)
   patrol_bias_yaw: 0.012
   stop_xy: 0.012        # m, per stop

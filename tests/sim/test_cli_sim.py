@@ -17,7 +17,7 @@ def test_record_then_truth(tmp_path, capsys):
     assert main(["sim", "truth", str(out)]) == 0
     truth = json.loads(capsys.readouterr().out)
     assert truth["final_misplacements"] == [{"object": "bottle_2", "region": "dining_table_top"}]
-    assert "classes" in truth["habits"]
+    assert "classes" in truth["habits"] and truth["localization"] == "realistic"
     assert main(["sim", "truth"]) == 0
     assert "bottle" in json.loads(capsys.readouterr().out)["habits"]["classes"]
 

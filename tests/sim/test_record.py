@@ -7,6 +7,7 @@ from collections import Counter
 
 import numpy as np
 import pytest
+from mcap.reader import make_reader
 from mcap_ros2.reader import read_ros2_messages
 
 from sim.mcaplog import (TOPIC_CAMERA_INFO, TOPIC_DEPTH, TOPIC_DETECTIONS, TOPIC_JOINTS, TOPIC_PATROL, TOPIC_RGB,
@@ -33,6 +34,25 @@ def test_same_seed_gives_identical_logs(two_days, tmp_path):
     assert (out / "truth.json").read_bytes() == (tmp_path / "truth.json").read_bytes()
     other = record_days(tmp_path / "other", days=1, seed=4, mode="fast")
     assert other.files[0].read_bytes() != summary.files[0].read_bytes()
+
+
+def test_ideal_localization_changes_only_the_logged_pose(tmp_path):
+    kw = dict(days=1, seed=3, mode="fast", patrols_per_day=1)
+    real, ideal = record_days(tmp_path / "real", **kw), record_days(tmp_path / "ideal", **kw, localization="ideal")
+    a, b = load_truth(real.truth), load_truth(ideal.truth)
+    assert (a["localization"], b["localization"]) == ("realistic", "ideal")
+    stops = [(s, t) for p, q in zip(a["patrols"], b["patrols"]) for s, t in zip(p["stops"], q["stops"])]
+    assert stops and all(s["true_pose"] == t["true_pose"] == t["estimate"][:2] + t["true_pose"][2:] for s, t in stops)
+    assert a["detections"] == b["detections"]
+
+    def not_tf(path):
+        with open(path, "rb") as fh:
+            return [(c.topic, m.log_time, m.data) for _, c, m in make_reader(fh).iter_messages() if c.topic != TOPIC_TF]
+
+    assert not_tf(real.files[0]) == not_tf(ideal.files[0])
+    map_to_odom = [t.transform.translation for m in read_ros2_messages(str(ideal.files[0]), topics=[TOPIC_TF])
+                   for t in m.ros_msg.transforms if t.child_frame_id == "odom"]
+    assert map_to_odom and max(np.hypot(v.x, v.y) for v in map_to_odom) < 1e-4
 
 
 def test_logs_read_back_with_standard_types(two_days):

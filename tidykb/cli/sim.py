@@ -26,6 +26,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     rec.add_argument("--patrols-per-day", type=int, default=None, help="limit the daily patrols (default: all)")
     rec.add_argument("--misplace", action="append", default=[], metavar="OBJECT=REGION",
                      help="before the last patrol put OBJECT in REGION (e.g. bottle_1=coffee_table_top); repeatable")
+    rec.add_argument("--localization", choices=("realistic", "ideal"), default="realistic",
+                     help="realistic: the logged pose (map->odom TF) carries SLAM-like error and odometry drifts, "
+                          "true poses in truth.json; ideal: the logged pose is the true pose (default realistic)")
     rec.add_argument("-o", "--output", required=True, metavar="DIR", help="directory for the logs")
     rec.set_defaults(func=run_record)
 
@@ -87,6 +90,7 @@ def run_record(args: argparse.Namespace) -> int:
     try:
         summary = record_days(args.output, days=args.days, seed=args.seed, mode=args.mode, start=start,
                               final_misplacements=misplace, patrols_per_day=args.patrols_per_day,
+                              localization=args.localization,
                               progress=(lambda done, total: bar.update(1)) if bar else None)
     finally:
         if bar:
@@ -126,8 +130,8 @@ def run_truth(args: argparse.Namespace) -> int:
             data = load_truth(path)
         except (ValueError, json.JSONDecodeError) as err:
             raise InputError(str(err), source=str(path)) from None
-        out = data if args.full else {k: data[k] for k in ("format", "seed", "mode", "start", "days", "habits",
-                                                         "unusual_placements", "final_misplacements")}
+        out = data if args.full else {k: data[k] for k in ("format", "seed", "mode", "localization", "start", "days",
+                                                         "habits", "unusual_placements", "final_misplacements")}
     json.dump(out, sys.stdout, indent=1)
     sys.stdout.write("\n")
     return 0

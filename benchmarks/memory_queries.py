@@ -2,10 +2,11 @@
 
     .venv/bin/python benchmarks/memory_queries.py [--store DIR] [--repeat 5] [--no-rdflib]
 
-Each case is a shipped query (``queries/*.rq``) with parameters; the text that runs is what
-``kb.queries`` binds (VALUES blocks), on every engine. Without ``--store``, the 41-day logs are ingested
-into a fresh embedded store in a temp dir. The rdflib baseline loads the store's N-Quads into an
-``rdflib.Dataset`` and runs the same bound text there (once per case: it is slow); row counts are checked.
+Each case is a shipped query (``queries/*.rq``) with parameters. Ours is what ``tidykb memory`` runs:
+``kb.memory.ask``, the query's bound text (VALUES blocks) over the logs that can hold the answer. Without
+``--store``, the 41-day logs are ingested into a fresh embedded store in a temp dir. The rdflib baseline
+loads the store's N-Quads into an ``rdflib.Dataset`` and runs the query's bound text on all of it (once
+per case: it is slow); row counts are checked.
 """
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ import math
 import sys
 import tempfile
 import time
+from datetime import date, timedelta
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -39,35 +41,57 @@ def region_box(region_id: str = REGION) -> dict:
     return {"min_x": x - ex, "max_x": x + ex, "min_y": y - ey, "max_y": y + ey, "min_z": z - hz, "max_z": z + hz}
 
 
-def cases(store=None) -> list[tuple[str, str, dict]]:
-    """(label, query name, parameters): the memory questions of the issue, one or two of each kind."""
+def recent_window(store=None, days: int = 42) -> tuple[str, str]:
+    """The last ``days`` days of the memory in ``store`` (up to the end of its latest detection day): the whole
+    41-day memory, the newest replica of a scaled one. Without a store, that of the 41-day memory."""
+    from kb import queries
+
+    last = date(2026, 2, 14)  # the 41-day memory's last day
+    if store is not None:
+        rows = store.query(queries.load_query("logs_by_detection_day").bind() + "\nLIMIT 1").rows
+        if rows:
+            last = date.fromisoformat(rows[0]["day"].value[:10])
+    end = last + timedelta(days=1)
+    return f"{end - timedelta(days=days)}T00:00:00Z", f"{end}T00:00:00Z"
+
+
+def cases(store=None, whole: bool = False) -> list[tuple[str, str, dict]]:
+    """(label, query name, parameters): the memory questions of the issue, one or two of each kind. The per
+    region, hour and weekday questions are asked of the last six weeks (the whole 41-day memory); ``whole``
+    adds them over the whole memory (for a scaled one: a hundred times the rows)."""
+    start, end = recent_window(store)
+    recent = {"start": start, "end": end}
+    last = [
+        (f"per region: remotes on the {REGION.replace('_', ' ')}", "detections_in_box",
+         {"cls": "tidy:Remote", **region_box()}),
+        ("per hour: cups 07:00-09:59", "detections_by_hour", {"cls": "tidy:Cup", "from_hour": 7, "to_hour": 9}),
+        ("per weekday: cups on Saturdays", "detections_by_weekday", {"cls": "tidy:Cup", "weekday": 6}),
+    ]
     return [
         ("last seen: bottle", "last_seen", {"cls": "tidy:Bottle"}),
         ("last seen: any drinkware (superclass)", "last_seen", {"cls": "tidy:Drinkware"}),
         ("class in a time window: cups on one day", "detections_between",
          {"cls": "tidy:Cup", "start": WINDOW[0], "end": WINDOW[1]}),
-        (f"per region: remotes on the {REGION.replace('_', ' ')}", "detections_in_box",
-         {"cls": "tidy:Remote", **region_box()}),
-        ("per hour: cups 07:00-09:59", "detections_by_hour", {"cls": "tidy:Cup", "from_hour": 7, "to_hour": 9}),
-        ("per weekday: cups on Saturdays", "detections_by_weekday", {"cls": "tidy:Cup", "weekday": 6}),
+        *[(f"{label}, last 6 weeks", name, {**params, **recent}) for label, name, params in last],
         ("latest patrol (the planner's input)", "latest_patrol_detections", {}),
+        *([(f"{label}, whole memory", name, params) for label, name, params in last] if whole else []),
     ]
 
 
 def time_cases(store, case_list, repeat_n: int = 5, slow_s: float | None = None) -> list[dict]:
     """Each case once to warm up, then ``repeat_n`` timed runs (ms: median, min, max). A case whose warm-up
     run took more than ``slow_s`` is reported from that one run (``runs`` says how many)."""
-    from kb import queries
+    from kb import memory
 
     out = []
     for label, name, params in case_list:
         t0 = time.perf_counter()
-        rows = len(queries.select(store, name, **params))
+        rows = len(memory.ask(store, name, **params))
         first = time.perf_counter() - t0
         if slow_s is not None and first > slow_s:
             runs = [first]
         else:
-            timing, _ = repeat(lambda: queries.select(store, name, **params), repeat_n)
+            timing, _ = repeat(lambda: memory.ask(store, name, **params), repeat_n)
             runs = timing.runs
         t = Timing(runs)
         out.append({"label": label, "query": name, "rows": rows, "median_ms": t.median * 1e3,

@@ -1,10 +1,10 @@
 """The benchmark harness: every stage, baseline and ours in the same run, as one table.
 
-    .venv/bin/python benchmarks/run.py [--scale] [--only STAGE ...] [--skip STAGE ...] [--quick]
+    .venv/bin/python benchmarks/run.py [--only STAGE ...] [--skip STAGE ...] [--quick]
 
-Stages (in order): ingest, queries, learning, planning, sim, demo, recovery, server, and with ``--scale``
-the 100x memory (benchmarks/scale.py). Each stage is a module of benchmarks/ and its ``run()`` called
-here. Machines are shared and noisy, so each figure is either a ratio against a baseline measured in the same run or a median over repeated
+Stages (in order): ingest, queries, learning, planning, sim, demo, recovery, server, scale (the 100x
+memory, benchmarks/scale.py: ~6 GB of disk in a temp dir; ``--skip scale`` leaves it out). Each stage is a
+module of benchmarks/ and its ``run()`` called here. Machines are shared and noisy, so each figure is either a ratio against a baseline measured in the same run or a median over repeated
 runs shown with [min, max]. The table is printed and written, with the machine description and the
 details of each stage, to ``benchmarks/results/latest.md`` (and ``latest.json``).
 
@@ -272,16 +272,21 @@ def stage_scale(ctx: dict) -> list[Row]:
                 f"disk {f['disk_bytes_per_detection']:.0f} B/detection ({f['disk_bytes'] / 2**30:.2f} GiB); "
                 f"memory {f['query_rss_bytes_per_detection']:.0f} B/detection (RSS of a fresh process after the "
                 f"queries)")]
-    base = {q["label"]: q for q in ctx.get("queries41") or []}
+    # The whole-memory questions against the 41-day ones: the last six weeks are the whole 41 days there.
+    base = {q["label"].replace(", last 6 weeks", ", whole memory"): q for q in ctx.get("queries41") or []}
+    base.update({q["label"]: q for q in ctx.get("queries41") or []})
     for q in f["queries"]:
         b = base.get(q["label"])
         if q.get("error"):
             rows.append(Row(f"scale query: {q['label']}", _ms(b["median_ms"]) if b else "", "timeout", "", q["error"]))
             continue
+        whole = q["label"].endswith(", whole memory")
+        target = ("whole memory: 100x the 41-day answer, no time target" if whole else
+                  f"target < 100 ms: {'met' if q['median_ms'] < 100 else 'NOT met'}")
         rows.append(Row(f"scale query: {q['label']}", _ms(b["median_ms"]) if b else "",
                         _spread(q["median_ms"], q["min_ms"], q["max_ms"], _ms),
-                        f"{q['median_ms'] / b['median_ms']:.0f}x slower" if b else "",
-                        f"{q['rows']} rows; target < 100 ms: {'met' if q['median_ms'] < 100 else 'NOT met'}"))
+                        f"{q['median_ms'] / b['median_ms']:.1f}x slower" if b else "",
+                        f"{q['rows']} rows; {target}"))
     rows[1].note += "; baseline: the same query on the 41-day store"
     return rows
 
@@ -289,7 +294,6 @@ def stage_scale(ctx: dict) -> list[Row]:
 STAGES = {"ingest": stage_ingest, "queries": stage_queries, "learning": stage_learning, "planning": stage_planning,
           "sim": stage_sim, "demo": stage_demo, "recovery": stage_recovery, "server": stage_server,
           "scale": stage_scale}
-DEFAULT = ["ingest", "queries", "learning", "planning", "sim", "demo", "recovery", "server"]
 
 
 def table(rows: list[Row]) -> str:
@@ -302,8 +306,6 @@ def table(rows: list[Row]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scale", action="store_true",
-                    help="also build and query the 100x memory (15+ minutes, ~6 GB of disk)")
     ap.add_argument("--scale-replicas", type=int, default=100)
     ap.add_argument("--only", nargs="+", choices=list(STAGES), help="run only these stages")
     ap.add_argument("--skip", nargs="+", choices=list(STAGES), default=[], help="leave these stages out")
@@ -312,7 +314,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=RESULTS)
     args = ap.parse_args(argv)
 
-    stages = args.only or DEFAULT + (["scale"] if args.scale else [])
+    stages = args.only or list(STAGES)
     stages = [s for s in stages if s not in args.skip]
     quick = args.quick
     started = time.perf_counter()
@@ -349,8 +351,8 @@ def main(argv: list[str] | None = None) -> int:
     md = [f"# tidykb benchmarks ({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())})", "",
           f"Machine: {machine_line(info)}.", "",
           "Every figure is measured in this run: a ratio against the baseline next to it, or a median with "
-          "[min, max] over repeated runs. `.venv/bin/python benchmarks/run.py" + (" --scale" if args.scale else "")
-          + "` produced this file.", "", text, "",
+          "[min, max] over repeated runs. `.venv/bin/python benchmarks/run.py"
+          + "".join(f" --skip {s}" for s in args.skip) + "` produced this file.", "", text, "",
           f"Harness wall time: {total / 60:.1f} min (" + ", ".join(f"{k} {v:.0f} s" for k, v in seconds.items()) + ").",
           "", "## Details", "", "```json", json.dumps(ctx["details"], indent=1, default=str), "```", ""]
     name = "latest.md" if not args.only else "latest-partial.md"

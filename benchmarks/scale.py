@@ -165,7 +165,7 @@ def measure_queries(location: Path, case: int, repeat_n: int = 3, slow_s: float 
     before = _rss()
     store = open_store(str(location))
     total = store.count() if case == 0 else None  # a scan of every triple: once
-    cases = qbench.cases(store)
+    cases = qbench.cases(store, whole=True)
     result = qbench.time_cases(store, [cases[case]], repeat_n, slow_s=slow_s)[0]
     after = _rss()
     store.close()
@@ -198,7 +198,7 @@ def run(replicas: int = 100, data: Path | None = None, keep: Path | None = None,
             if keep is not None:
                 keep.with_name(keep.name + ".load.json").write_text(json.dumps(load))
         results, rss, triples = [], 0, None
-        for i, (label, name, _) in enumerate(cases()):
+        for i, (label, name, _) in enumerate(cases(whole=True)):
             try:
                 proc = subprocess.run([sys.executable, __file__, "--measure", str(location), "--case", str(i),
                                        "--repeat", str(repeat)], capture_output=True, text=True, check=True, cwd=ROOT,

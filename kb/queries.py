@@ -16,6 +16,7 @@ after it) makes the parameter optional and leaves its variable unbound when it i
 from __future__ import annotations
 
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from importlib import resources
@@ -325,3 +326,24 @@ def _where_before(text: str, position: int) -> int:
         found = m.start()
     assert found is not None
     return found
+
+
+def with_named_graphs(text: str, graphs: Iterable[NamedNode]) -> str:
+    """The query restricted to ``graphs``: a ``FROM NAMED`` clause for each, before its top-level WHERE.
+
+    Standard SPARQL (a dataset clause), so every backend honours it: ``GRAPH ?g`` then ranges over these
+    graphs alone, and its patterns are looked up per graph rather than in the whole store. A query with no
+    FROM clause has an empty default graph then; the shipped queries name a graph for every pattern.
+    """
+    clause = "".join(f"FROM NAMED {g}\n" for g in graphs)
+    depth, previous = 0, ""
+    for kind, m in _tokens(text):
+        if kind == "comment":
+            continue
+        if depth == 0 and (kind == "word" and m.group(0).upper() in ("WHERE", "FROM")
+                           or kind == "open" and previous != "CONSTRUCT"):  # a WHERE group without the keyword
+            return text[:m.start()] + clause + text[m.start():]
+        depth += kind == "open"
+        depth -= kind == "close"
+        previous = m.group(0).upper() if kind == "word" else ""
+    raise UsageError("cannot restrict the query to graphs: it has no WHERE group")

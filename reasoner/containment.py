@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from pyoxigraph import NamedNode
 
-from kb import graphs
+from kb import graphs, memory
 from kb.errors import UsageError
 from kb.queries import expand_iri, select
 from kb.store import Store, to_python
@@ -197,7 +197,7 @@ class SpotFacts:
 
 def latest_patrol(store: Store, *, episode: str | NamedNode | None = None) -> list[Sighting]:
     """The detections of the latest patrol (or of ``episode``), oldest first."""
-    rows = select(store, "latest_patrol_detections", episode=_iri(episode) if episode is not None else None)
+    rows = memory.ask(store, "latest_patrol_detections", episode=_iri(episode) if episode is not None else None)
     return [Sighting(str(r["detection"]), str(r["class"]), r["object"],  # type: ignore[arg-type]
                      (float(r["x"]), float(r["y"]), float(r["z"])), str(r["time"]))  # type: ignore[arg-type]
             for r in rows.python_rows()]

@@ -51,6 +51,15 @@ class OxigraphStore(Store):
             return bool(result)
         return list(result)
 
+    def graphs(self) -> list[NamedNode]:
+        # The store's index of graph names, not a scan of every quad (minutes on a 100x memory); a graph
+        # left empty counts as absent, as in the SPARQL of the base class.
+        store = self._live()
+        return sorted((g for g in store.named_graphs() if isinstance(g, NamedNode)
+                       and not g.value.startswith(graphs.STAGING_PREFIX)
+                       and next(iter(store.quads_for_pattern(None, None, None, g)), None) is not None),
+                      key=lambda g: g.value)
+
     def update(self, sparql: str) -> None:
         # pyoxigraph runs the whole update (all its operations) in one transaction.
         try:

@@ -24,7 +24,8 @@ Shape (``<log>`` is the log id, ``<topic>`` the topic without its leading slash)
         tidy:outcome "succeeded" ; tidy:outcomeNote ".." ; prov:startedAtTime .. ; prov:endedAtTime .. ;
         tidy:robot .. ; tidy:startRobotX/Y/Yaw .. ; tidy:endRobotX/Y/Yaw .. ; tidy:inEpisode .. ;
         prov:wasDerivedFrom tidyid:log/<log>/tidy/actions/<i>, tidyid:log/<log>/tidy/actions/<j> .
-    tidyid:log/<log> tidy:detectionCount 331 ; tidy:firstDetectionTime .. ; tidy:lastDetectionTime .. .
+    tidyid:log/<log> tidy:detectionCount 331 ; tidy:firstDetectionTime .. ; tidy:lastDetectionTime .. ;
+        tidy:detectionDay "2024-03-01T00:00:00Z"^^xsd:dateTime ; tidy:lastEpisodeStartTime .. .
     tidyid:summary/<log>/Bottle a tidy:ClassSummary ; tidy:summarisedClass tidy:Bottle ;
         tidy:detectionCount 12 ; tidy:firstDetectionTime .. ; tidy:lastDetectionTime .. ;
         tidy:latestDetection tidyid:detection/<log>/detections/<i>-<k> .
@@ -32,7 +33,10 @@ Shape (``<log>`` is the log id, ``<topic>`` the topic without its leading slash)
 The summary (one node per detected class, ~3% of a log's triples) lets the memory queries (last_seen,
 latest_patrol_detections) skip logs without reading their detections; it is in the log's graph, so forget and
 re-ingest keep it consistent with no other bookkeeping. ``tidy:detectionCount`` on the log (0 when none)
-marks a summarised log: the queries read every detection of a graph without it (an older ingest).
+marks a summarised log: the queries read every detection of a graph without it (an older ingest). The
+log's ``tidy:detectionDay`` (the start of each UTC day with detections) and ``tidy:lastEpisodeStartTime`` are its
+index: only logs carry them, so kb/memory.py finds the logs of a time window, or the newest logs, in one
+index range (4,100 entries on a 100x memory) instead of joining every summary.
 
 The robot of a detection is its episode's (``?d tidy:inEpisode/tidy:robot ?robot``; every detection has an
 episode, the log itself being episode 0), and a message is named by its log, topic and index (its log
@@ -70,7 +74,7 @@ T = {name: str(getattr(tidy, name)) for name in (
     "messageIndex", "logTime", "ActionEvent", "actionName", "actionArguments", "actionIndex", "outcome",
     "outcomeNote", "startRobotX", "startRobotY", "startRobotYaw", "endRobotX", "endRobotY", "endRobotYaw",
     "ClassSummary", "summarisedClass", "detectionCount", "firstDetectionTime", "lastDetectionTime",
-    "latestDetection")}
+    "latestDetection", "lastEpisodeStartTime", "detectionDay")}
 EPISODE_CLASSES = {"patrol": T["Patrol"], "tidy": T["TidyTask"], "task": T["TidyTask"]}
 
 
@@ -176,9 +180,11 @@ def log_triples(log: LogIdentity, robot: str, placed: Placed, episodes: Iterable
     R = robot_iri(robot)
     add(f"{R} {RDF_TYPE} {T['Robot']} .\n{R} {LABEL} {literal(robot)} .")
     used = set(placed.episode.tolist()) | {a.episode for a in actions}
+    starts: list[int] = []
     for ep in episodes:
         if ep.ordinal not in used:
             continue
+        starts.append(ep.start_ns)
         E = log.episode_iri(ep.ordinal)
         times = datetimes(np.array([ep.start_ns] + ([ep.end_ns] if ep.end_ns is not None else [])))
         add(f"{E} {RDF_TYPE} {EPISODE_CLASSES.get(ep.kind, T['Episode'])} .\n{E} {LABEL} {literal(ep.name)} .\n"
@@ -217,6 +223,8 @@ def log_triples(log: LogIdentity, robot: str, placed: Placed, episodes: Iterable
             f"{D} {ryaw} {ryaws[i]} .\n{D} {p_ep} {episode_iris[episode]} .\n"
             f"{D} {DERIVED_FROM} {M} .")
     add(_summary_text(log, placed, stamps))
+    if starts:
+        add(f"{L} {T['lastEpisodeStartTime']} {datetimes(np.array([max(starts)]))[0]} .")
     if actions:
         add(_action_text(log, R, actions, seen))
     add("")
@@ -253,6 +261,8 @@ def _summary_text(log: LogIdentity, placed: Placed, stamps: list[str]) -> str:
         if stamp > s[2] or (stamp == s[2] and D < s[3]):
             s[2], s[3] = stamp, D
     out.append(f"{L} {T['firstDetectionTime']} {min(stamps)} .\n{L} {T['lastDetectionTime']} {max(stamps)} .")
+    # A stamp's text starts '"YYYY-MM-DD' (UTC): the days are its characters 1..10.
+    out += [f"{L} {T['detectionDay']} \"{day}T00:00:00Z\"{_DATETIME} ." for day in sorted({s[1:11] for s in stamps})]
     for cls in sorted(per):
         n, first, last, latest = per[cls]
         S = summary_iri(log, cls)

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from pyoxigraph import BlankNode, Literal, NamedNode, RdfFormat, Triple
 
-from kb import graphs, queries
+from kb import graphs, memory, queries
 from kb.bootstrap import ensure_ontology
 from kb.store import open_store, to_python
 
@@ -49,10 +49,7 @@ _VIRTUOSO_LAST_SEEN = pytest.mark.xfail(strict=True, reason="Virtuoso 7.2 runs o
 CASES = [pytest.param("last_seen", {"cls": "tidy:Bottle"}, marks=_VIRTUOSO_LAST_SEEN),
          pytest.param("last_seen", {"cls": "tidy:Drinkware"}, marks=_VIRTUOSO_LAST_SEEN),
          ("detections_between", {"cls": "tidy:Bottle", "start": "2024-03-01T12:00:00Z", "end": "2024-03-02T23:10:00Z"}),
-         pytest.param("detections_between",
-                      {"cls": "tidy:Drinkware", "start": "2024-03-01T12:00:00Z", "end": "2024-03-02T23:10:00Z"},
-                      marks=pytest.mark.xfail(strict=True, reason="Virtuoso 7.2 drops the bottle (d2) of the "
-                                              "superclass in this window; the bottle alone is found")),
+         ("detections_between", {"cls": "tidy:Drinkware", "start": "2024-03-01T12:00:00Z", "end": "2024-03-02T23:10:00Z"}),
          ("detections_by_hour", {"from_hour": 8, "to_hour": 8}), ("detections_by_hour", {"cls": "tidy:Cup"}),
          ("detections_by_hour", {"from_hour": 19, "to_hour": 7}), ("detections_by_weekday", {"weekday": 5}),
          ("detections_by_weekday", {"weekday": 6, "cls": "tidy:Cup"}),
@@ -93,6 +90,13 @@ def test_ontology_and_memory_arrive_whole(stores):
 def test_memory_queries_agree(stores, name, params):
     remote, local = stores
     assert _values(queries.select(remote, name, **params)) == _values(queries.select(local, name, **params))
+
+
+@pytest.mark.parametrize(("name", "params"), CASES)
+def test_memory_ask_agrees(stores, name, params):
+    # Virtuoso lists no graph for GRAPH ?g {}: kb.memory then reads every graph, as the plain query does.
+    remote, local = stores
+    assert _values(memory.ask(remote, name, **params)) == _values(memory.ask(local, name, **params))
 
 
 @pytest.mark.xfail(strict=True, reason="Virtuoso: 'transitive start not given' for the episode-kind paths")

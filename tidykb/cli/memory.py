@@ -1,14 +1,16 @@
 """``tidykb memory ...``: questions to episodic memory, each a named query in ``queries/``.
 
-CLASS is a detector label (``bottle``, ``"wine glass"``), an ontology class name (``WineGlass``,
-``tidy:Drinkware``) or a full IRI; a superclass matches its subclasses.
+Each reads only the logs that can hold the answer (``kb.memory``: by the days and episodes each log has),
+with the same rows as ``tidykb query NAME`` on the whole store. CLASS is a detector label (``bottle``,
+``"wine glass"``), an ontology class name (``WineGlass``, ``tidy:Drinkware``) or a full IRI; a superclass
+matches its subclasses.
 """
 from __future__ import annotations
 
 import argparse
 import sys
 
-from kb import queries, vocab
+from kb import memory, queries, vocab
 from kb.errors import UsageError
 from tidykb.cli._common import store_from
 from tidykb.cli.query import FORMATS, format_select
@@ -42,20 +44,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("end", metavar="T2", help="ISO time (exclusive)")
     p = verb("by-hour", "detections_by_hour", "detections within hours of the day (UTC), e.g. 7 9",
              lambda a: {"cls": class_iri(a.cls) if a.cls else None, "from_hour": a.from_hour,
-                        "to_hour": a.to_hour})
+                        "to_hour": a.to_hour, **window(a)})
     p.add_argument("from_hour", type=int, metavar="FROM", help="first hour, 0..23")
     p.add_argument("to_hour", type=int, metavar="TO", help="last hour (inclusive), 0..23; TO < FROM wraps")
     p.add_argument("--class", dest="cls", metavar="CLASS")
+    window_options(p)
     p = verb("by-weekday", "detections_by_weekday", "detections made on one day of the week",
-             lambda a: {"weekday": weekday(a.weekday), "cls": class_iri(a.cls) if a.cls else None})
+             lambda a: {"weekday": weekday(a.weekday), "cls": class_iri(a.cls) if a.cls else None, **window(a)})
     p.add_argument("weekday", metavar="DAY", help="monday..sunday or 1..7")
     p.add_argument("--class", dest="cls", metavar="CLASS")
+    window_options(p)
     p = verb("in-box", "detections_in_box", "detections inside an axis-aligned box of the map",
              lambda a: {"min_x": a.box[0], "min_y": a.box[1], "min_z": a.box[2], "max_x": a.box[3],
-                        "max_y": a.box[4], "max_z": a.box[5], "cls": class_iri(a.cls) if a.cls else None})
+                        "max_y": a.box[4], "max_z": a.box[5], "cls": class_iri(a.cls) if a.cls else None,
+                        **window(a)})
     p.add_argument("box", nargs=6, type=float, metavar=("MINX", "MINY", "MINZ", "MAXX", "MAXY", "MAXZ"))
     p.add_argument("--class", dest="cls", metavar="CLASS")
-    verb("stats", "counts_per_class_per_day", "detections per class per day", lambda a: {})
+    window_options(p)
+    p = verb("stats", "counts_per_class_per_day", "detections per class per day", window)
+    window_options(p)
     p = verb("poses", "robot_pose_at_detections", "the robot's pose at each detection",
              lambda a: {"cls": class_iri(a.cls) if a.cls else None, "start": a.start, "end": a.end})
     p.add_argument("--class", dest="cls", metavar="CLASS")
@@ -69,6 +76,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--action", metavar="NAME", help="only actions of this name (pick, place, open_door, ...)")
     p.add_argument("--start", metavar="T1", help="ISO time (inclusive)")
     p.add_argument("--end", metavar="T2", help="ISO time (exclusive)")
+
+
+def window_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--start", metavar="T1", help="only detections from this ISO time on (inclusive)")
+    p.add_argument("--end", metavar="T2", help="only detections before this ISO time (exclusive)")
+
+
+def window(a: argparse.Namespace) -> dict:
+    return {"start": a.start, "end": a.end}
 
 
 def class_iri(text: str) -> str:
@@ -99,6 +115,6 @@ def run(args: argparse.Namespace) -> int:
     query = queries.load_query(args.query)
     query.bind(**params)  # parameter errors before the store is opened
     with store_from(args) as store:
-        result = query.select(store, **params)
+        result = memory.ask(store, args.query, **params)
     sys.stdout.write(format_select(result, args.format))
     return 0

@@ -230,6 +230,8 @@ def learn_placements(store: Store, *, engine: str = "fast", k: int = DEFAULT_K, 
                     Triple(model, tidy.fittedAt, Literal(now.strftime("%Y-%m-%dT%H:%M:%SZ"), datatype=XSD.dateTime)),
                     Triple(model, tidy.windowStart, _datetime(s.seconds.min())),
                     Triple(model, tidy.windowEnd, _datetime(s.seconds.max()))]
+        if half_life is not None:
+            triples.append(Triple(model, tidy.halfLifeDays, _double(half_life)))
         triples += [Triple(model, PROV.wasDerivedFrom, NamedNode(g)) for g in s.graphs]
         w = mix.weights[keep] / mix.weights[keep].sum()
         prob = PlacementProbability(w, mix.means[keep], mix.covariances[keep], seed=seed)

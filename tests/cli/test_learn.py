@@ -58,7 +58,11 @@ def test_the_truth_records_the_change(changed_habits):
     assert late and late.count("desk_top") >= 0.9 * len(late)
 
 
-def test_the_map_moves_after_the_habit_changes(cli, changed_habits):
+_HALF_LIVES = ("PREFIX tidy: <https://w3id.org/tidykb/ontology#>\n"
+               "SELECT DISTINCT ?h WHERE { GRAPH ?g { ?m a tidy:PlacementModel ; tidy:halfLifeDays ?h } }")
+
+
+def test_the_map_moves_after_the_habit_changes(cli, changed_habits, tmp_path):
     location, _ = changed_habits
     r = cli("--store", location, "learn")
     assert r.code == 0, r.err
@@ -71,6 +75,10 @@ def test_the_map_moves_after_the_habit_changes(cli, changed_habits):
     recent = remote_regions(cli, location)
     assert max(recent, key=recent.get) == "desk_top" and recent["desk_top"] > 0.8
     assert recent.get("tv_stand_top", 0.0) < 0.1
+    # The half-life is part of the model's provenance.
+    (tmp_path / "half_lives.rq").write_text(_HALF_LIVES)
+    lives = cli("--store", location, "query", str(tmp_path / "half_lives.rq"), "-f", "csv")
+    assert lives.code == 0 and [float(v) for v in lives.out.split()[1:]] == [1.0], lives.out
 
     # The old habits only: before the change, the desk is no place for remotes.
     r = cli("--store", location, "learn", "--until", "2026-01-13")

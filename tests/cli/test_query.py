@@ -64,6 +64,14 @@ def test_query_file_ask_and_construct(cli, loaded: str, tmp_path: Path) -> None:
     assert result.code == 0 and len(result.out.splitlines()) == 3 and "3 triples" in result.err
 
 
+def test_syntax_error_names_the_file(cli, loaded: str, tmp_path: Path) -> None:
+    bad = tmp_path / "broken.rq"
+    bad.write_text("SELECT ?x WHERE { GRAPH ?g { ?x a } }\n")
+    result = cli("--store", loaded, "query", str(bad))
+    assert result.code == 2 and result.out == ""
+    assert result.err.count("\n") == 1 and f"{bad}: SPARQL syntax error" in result.err, result.err
+
+
 def test_unknown_query_lists_the_queries(cli, loaded: str) -> None:
     result = cli("--store", loaded, "query", "where_is_it")
     assert result.code == 2

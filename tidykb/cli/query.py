@@ -53,11 +53,14 @@ def run(args: argparse.Namespace) -> int:
     if query.is_update and not args.update:
         raise UsageError(f"query {query.name} is an update ({query.form}); pass --update to change the store")
     with store_from(args) as store:
-        if query.is_update:
-            store.update(sparql)
-            note(args, f"query {query.name}: update applied")
-            return 0
-        result = store.query(sparql)
+        try:
+            if query.is_update:
+                store.update(sparql)
+                note(args, f"query {query.name}: update applied")
+                return 0
+            result = store.query(sparql)
+        except UsageError as err:  # a syntax error, or a server refusing the query: say which file
+            raise UsageError(f"{query.source or query.name}: {err}") from None
     out = sys.stdout
     if isinstance(result, SelectResult):
         out.write(format_select(result, args.format))

@@ -74,8 +74,8 @@ def _unindexed(store: Store) -> list[NamedNode] | None:
 def _window_graphs(store: Store, query: queries.NamedQuery, params: dict) -> list[NamedNode] | None:
     """The graphs that can hold a row of ``query``: None when the question has no window to prune by."""
     p = query.parameters
-    start = _bound(p["start"], params.get("start"), query.name) if "start" in p else None
-    end = _bound(p["end"], params.get("end"), query.name) if "end" in p else None
+    start = p["start"].to_term(params["start"], query.name) if "start" in params else None
+    end = p["end"].to_term(params["end"], query.name) if "end" in params else None
     weekday = int(params["weekday"]) if "weekday" in params else None
     if start is None and end is None and weekday is None:
         return None
@@ -86,15 +86,6 @@ def _window_graphs(store: Store, query: queries.NamedQuery, params: dict) -> lis
     logs = {r["graph"] for r in rows if weekday is None or _time(r["day"]).isoweekday() == weekday}
     graphs = sorted(logs, key=lambda g: g.value) + always
     return graphs if len(graphs) <= MAX_NAMED else None
-
-
-def _bound(parameter: queries.Parameter, value: Any, query_name: str) -> Literal | None:
-    """A window bound as a term, or None where it is absent or a default that bounds nothing (1970, 9999)."""
-    if value is None:
-        value = parameter.default or None
-        if value is None or str(value).startswith(("1970-01-01", "9999-")):
-            return None
-    return parameter.to_term(value, query_name)  # type: ignore[return-value]
 
 
 def _time(term: Any) -> datetime:

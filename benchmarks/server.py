@@ -74,7 +74,7 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def _wait_http(url: str, seconds: float, proc: subprocess.Popen) -> None:
+def wait_http(url: str, seconds: float, proc: subprocess.Popen) -> None:
     deadline = time.monotonic() + seconds
     while time.monotonic() < deadline:
         if proc.poll() is not None:
@@ -99,7 +99,7 @@ def start_oxigraph(workdir: Path) -> tuple[subprocess.Popen, str]:
     proc = subprocess.Popen([oxigraph_binary(), "serve", "--location", str(workdir / "oxigraph"),
                              "--bind", f"127.0.0.1:{port}"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     url = f"http://127.0.0.1:{port}"
-    _wait_http(url + "/query?query=ASK%7B%7D", 30, proc)
+    wait_http(url + "/query?query=ASK%7B%7D", 30, proc)
     return proc, url
 
 
@@ -111,7 +111,7 @@ def start_virtuoso(workdir: Path) -> tuple[subprocess.Popen, str]:
     proc = subprocess.Popen(["virtuoso-t", "+foreground", "+configfile", str(d / "virtuoso.ini")], cwd=d,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     url = f"http://127.0.0.1:{http}/sparql"
-    _wait_http(url + "?query=ASK%7B%7D", 120, proc)
+    wait_http(url + "?query=ASK%7B%7D", 120, proc)
     # A fresh database's dba password is "dba". Updates on /sparql run as the user SPARQL.
     grant = subprocess.run(["isql-vt", str(sql), "dba", "dba", 'exec=GRANT SPARQL_UPDATE TO "SPARQL";'],
                            capture_output=True, text=True, timeout=60)

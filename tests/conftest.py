@@ -3,13 +3,8 @@ Oxigraph server on loopback), so the same suite proves that they behave identica
 from __future__ import annotations
 
 import os
-import shutil
-import socket
 import subprocess
 import sys
-import time
-import urllib.error
-import urllib.request
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -26,40 +21,16 @@ for _name in ("kb", "queries", "ontologies", "reasoner", "sim", "tidykb"):
     if _module is not None and getattr(_module, "__file__", None) is None:
         del sys.modules[_name]  # a namespace package picked up from tests/ before this ran
 
+from benchmarks.server import free_port, oxigraph_binary, stop, wait_http  # noqa: E402
 from kb.store import Store, open_store  # noqa: E402
 
 BACKENDS = ("memory", "disk", "server")
 
 
-def _oxigraph_binary() -> str | None:
-    # The `oxigraph` package installs its binary beside the venv's python; PATH is the fallback.
-    path = os.pathsep.join([os.path.dirname(sys.executable), os.environ.get("PATH", "")])
-    return shutil.which("oxigraph", path=path)
-
-
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
-
-
-def _wait_until_up(url: str, proc: subprocess.Popen, timeout: float = 20.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if proc.poll() is not None:
-            return False
-        try:
-            with urllib.request.urlopen(url + "/query?query=ASK%7B%7D", timeout=1):
-                return True
-        except (urllib.error.URLError, OSError):
-            time.sleep(0.05)
-    return False
-
-
 @pytest.fixture(scope="session")
 def oxigraph_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     """The URL of a real ``oxigraph serve`` on a free loopback port, with a fresh location, for the session."""
-    binary = _oxigraph_binary()
+    binary = oxigraph_binary()
     if binary is None:
         message = "the oxigraph server binary is missing (pip install oxigraph)"
         if os.environ.get("CI", "").lower() == "true":
@@ -68,26 +39,22 @@ def oxigraph_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     log = tmp_path_factory.mktemp("oxigraph-server") / "server.log"
     for _attempt in range(3):  # the free port may be taken between probing and binding
         location = tmp_path_factory.mktemp("oxigraph-data")
-        port = _free_port()
+        port = free_port()
         url = f"http://127.0.0.1:{port}"
         with open(log, "ab") as log_file:
             proc = subprocess.Popen([binary, "serve", "--location", str(location), "--bind", f"127.0.0.1:{port}"],
                                     stdout=log_file, stderr=subprocess.STDOUT)
-        if _wait_until_up(url, proc):
+        try:
+            wait_http(url + "/query?query=ASK%7B%7D", 20, proc)
             break
-        proc.terminate()
-        proc.wait(timeout=10)
+        except RuntimeError:
+            stop(proc)
     else:
         pytest.fail(f"oxigraph serve did not start; see {log}:\n{Path(log).read_text()[-2000:]}", pytrace=False)
     try:
         yield url
     finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        stop(proc)
 
 
 def _location(backend: str, request: pytest.FixtureRequest, tmp_path: Path) -> str:

@@ -138,13 +138,21 @@ def build_41(location: Path, data: Path | None = None):
     return store
 
 
-def run(store_location: Path | None = None, repeat_n: int = 5, with_rdflib: bool = True) -> dict:
-    """Ours (embedded Oxigraph on disk) and, optionally, rdflib on the same data and query text."""
+def open_41(location: Path | None, scratch: Path, data: Path | None = None):
+    """The 41-day store at ``location`` when there is one, else a fresh one built under ``scratch``."""
     from kb.store import open_store
 
+    if location is not None and Path(location).exists():
+        return open_store(str(location))
+    return build_41(scratch / "store41", data)
+
+
+def run(store_location: Path | None = None, repeat_n: int = 5, with_rdflib: bool = True, data: Path | None = None,
+        rdflib_budget_s: float = 120.0) -> dict:
+    """Ours (embedded Oxigraph on disk) and, optionally, rdflib on the same data and query text."""
     tmp = tempfile.TemporaryDirectory(prefix="tidykb-queries-")
     try:
-        store = open_store(str(store_location)) if store_location else build_41(Path(tmp.name) / "store")
+        store = open_41(store_location, Path(tmp.name), data)
         case_list = cases(store)
         ours = time_cases(store, case_list, repeat_n)
         result = {"ours": ours, "triples": store.count()}
@@ -152,7 +160,7 @@ def run(store_location: Path | None = None, repeat_n: int = 5, with_rdflib: bool
             t0 = time.perf_counter()
             dataset = rdflib_dataset(store)
             result["rdflib_load_s"] = time.perf_counter() - t0
-            result["rdflib"] = time_rdflib(dataset, case_list)
+            result["rdflib"] = time_rdflib(dataset, case_list, rdflib_budget_s)
         store.close()
         return result
     finally:

@@ -79,18 +79,11 @@ def stage_ingest(ctx: dict) -> list[Row]:
 def stage_queries(ctx: dict) -> list[Row]:
     from benchmarks import memory_queries as mq
 
-    store = mq.build_41(Path(ctx["tmp"]) / "store41", ctx["data"])
-    ctx["store41"] = Path(ctx["tmp"]) / "store41"
-    case_list = mq.cases(store)
-    ours = mq.time_cases(store, case_list, ctx["repeat_queries"])
-    t0 = time.perf_counter()
-    dataset = mq.rdflib_dataset(store)
-    load_s = time.perf_counter() - t0
-    base = mq.time_rdflib(dataset, case_list, budget_s=ctx["rdflib_query_budget_s"])
-    triples = store.count()
-    store.close()
-    del dataset
-    ctx["details"]["queries"] = {"triples": triples, "ours": ours, "rdflib": base, "rdflib_load_s": load_s}
+    ctx["store41"] = Path(ctx["tmp"]) / "store41"  # kept for the server stage
+    mq.build_41(ctx["store41"], ctx["data"]).close()
+    f = mq.run(ctx["store41"], ctx["repeat_queries"], rdflib_budget_s=ctx["rdflib_query_budget_s"])
+    ctx["details"]["queries"] = f
+    ours, base, triples = f["ours"], f["rdflib"], f["triples"]
     ctx["queries41"] = ours
     rows = []
     for o, b in zip(ours, base):

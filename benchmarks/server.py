@@ -208,13 +208,12 @@ def bench_server(url: str, quads: list, embedded_store, case_list, repeat_n: int
 def run(store41: Path | None = None, data: Path | None = None, repeat_n: int = 5, embedded: list | None = None,
         only: list[str] | None = None) -> dict:
     """Both servers (or ``only``) against the 41-day KB at ``store41`` (built here when None)."""
-    from benchmarks.memory_queries import build_41, cases, time_cases
-    from kb.store import open_store
+    from benchmarks.memory_queries import cases, open_41, time_cases
 
     tmp = tempfile.TemporaryDirectory(prefix="tidykb-server-")
     work = Path(tmp.name)
     try:
-        store = open_store(str(store41)) if store41 and Path(store41).exists() else build_41(work / "store41", data)
+        store = open_41(store41, work, data)
         case_list = cases(store)
         if embedded is None:
             embedded = time_cases(store, case_list, repeat_n)

@@ -32,6 +32,32 @@ class Result:
     err: str
 
 
+def _ingested_store(location: str, logs, *, learn: bool = False) -> None:
+    """An on-disk store at ``location`` with the ontology, ``logs`` ingested and the semantic map (and the
+    placement models when ``learn``): what a user has after ``tidykb ingest``, ``sim export-map``, ``learn``."""
+    from kb.bootstrap import ensure_ontology
+    from kb.ingest import ingest_many
+    from kb.store import open_store
+    from reasoner.placement_facts import learn_placements
+    from reasoner.semantic_map import export_semantic_map
+
+    store = open_store(location)
+    try:
+        ensure_ontology(store)
+        ingest_many(store, logs)
+        export_semantic_map(store)
+        if learn:
+            learn_placements(store)
+    finally:
+        store.close()
+
+
+@pytest.fixture(scope="session")
+def ingested_store() -> Callable[..., None]:
+    """``ingested_store(location, logs, learn=False)``: fill a store as a user would (see ``_ingested_store``)."""
+    return _ingested_store
+
+
 @pytest.fixture
 def cli(capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> Callable[..., Result]:
     """``cli("--store", loc, "load", "f.ttl", stdin=b"...")`` -> exit code, stdout, stderr."""

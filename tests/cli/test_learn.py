@@ -12,10 +12,6 @@ from pathlib import Path
 
 import pytest
 
-from kb.bootstrap import ensure_ontology
-from kb.ingest import ingest_many
-from kb.store import open_store
-from reasoner.semantic_map import export_semantic_map
 from sim.household import Habits
 from sim.record import record_days
 
@@ -23,19 +19,13 @@ DAYS, CHANGE_DAY = 12, 8
 
 
 @pytest.fixture(scope="module")
-def changed_habits(tmp_path_factory) -> tuple[str, dict]:
+def changed_habits(tmp_path_factory, ingested_store) -> tuple[str, dict]:
     root = tmp_path_factory.mktemp("habits")
     new = Habits.load().with_classes({"remote": [{"regions": {"desk_top": 1.0}}]})
     summary = record_days(root / "logs", days=DAYS, seed=3, mode="fast", habit_changes={CHANGE_DAY: new},
                           final_misplacements=[("bottle_1", "coffee_table_top")])
     location = str(root / "store")
-    store = open_store(location)
-    try:
-        ensure_ontology(store)
-        ingest_many(store, summary.files)
-        export_semantic_map(store)
-    finally:
-        store.close()
+    ingested_store(location, summary.files)
     return location, json.loads(Path(summary.truth).read_text())
 
 

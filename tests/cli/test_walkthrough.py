@@ -14,29 +14,17 @@ from pathlib import Path
 
 import pytest
 
-from kb.bootstrap import ensure_ontology
-from kb.ingest import ingest_many
-from kb.store import open_store
-from reasoner.placement_facts import learn_placements
-from reasoner.semantic_map import export_semantic_map
 from sim.record import record_days
 from tidykb.cli import main
 
 
 @pytest.fixture(scope="module")
-def home(tmp_path_factory) -> tuple[str, list[Path]]:
+def home(tmp_path_factory, ingested_store) -> tuple[str, list[Path]]:
     """A store with two days of patrols, the semantic map and placement models (fast engine)."""
     root = tmp_path_factory.mktemp("walkthrough")
     summary = record_days(root / "logs", days=2, seed=0, mode="fast")
     location = str(root / "store")
-    store = open_store(location)
-    try:
-        ensure_ontology(store)
-        ingest_many(store, summary.files)
-        export_semantic_map(store)
-        learn_placements(store)
-    finally:
-        store.close()
+    ingested_store(location, summary.files, learn=True)
     return location, [Path(f) for f in summary.files]
 
 

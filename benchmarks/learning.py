@@ -67,7 +67,7 @@ def learn_stage(store_location: str, repeat: int = 3, engine: str = "fast") -> d
     """The learn stage of the demo on a real store (``tidykb learn``: sample query, fit, region lookup,
     write of the facts): median wall seconds of ``repeat`` runs and the per-step split of the last."""
     from kb.store import open_store
-    from reasoner.placement_facts import learn_placements
+    from reasoner.placement.facts import learn_placements
 
     store = open_store(store_location)
     try:

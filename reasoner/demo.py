@@ -169,7 +169,8 @@ def run_demo(out_dir: Path, *, days: int = 41, seed: int = 0, store: Store | Non
     from kb.bootstrap import ensure_ontology
     from kb.ingest import ingest
     from kb.store import open_store
-    from reasoner.placement_facts import learn_placements, misplaced
+    from reasoner.placement.facts import learn_placements
+    from reasoner.placement.misplaced import misplaced
     from reasoner.semantic_map import export_semantic_map
     from reasoner.task_builder import name_items
     from sim.record import record_days

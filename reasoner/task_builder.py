@@ -128,7 +128,7 @@ def build_task(store: Store, *, objects: Sequence[str] | None = None, truth: Map
     given: sim ids or ``<class>_<n>`` names). Needs placement models in the KB (``learn_placements``)."""
     from kb.queries import select
     from reasoner.containment import locate, spot_facts
-    from reasoner.placement_facts import MISPLACED_BELOW, misplaced
+    from reasoner.placement.misplaced import MISPLACED_BELOW, misplaced
     from reasoner.resolution import resolve
 
     found = misplaced(store, below=MISPLACED_BELOW if misplaced_below is None else misplaced_below)

@@ -3,8 +3,9 @@
 `fit.fit_placements` learns one mixture per class (two engines: `sklearn_engine`, the reference, and
 `torch_engine`, the batched fast one); `probability.PlacementProbability` turns a stored mixture into
 the calibrated probability of an observation; `evaluate` scores a map against the sim's ground truth
-and `plot` draws it on the floor plan. The KB side (facts, places, misplaced objects) is
-`reasoner.placement_facts`.
+and `plot` draws it on the floor plan. The KB side: `samples` (detections per class), `facts` (learn
+and store the models), `places` (read them back), `locator` (points to map regions), `patrols` and
+`misplaced` (the objects of a patrol that are out of place).
 """
 from __future__ import annotations
 

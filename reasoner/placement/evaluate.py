@@ -5,7 +5,7 @@ Used by the acceptance tests and ``benchmarks/learning.py``; the learner itself 
 * habit regions: for each class, the share of its (object, patrol) placements each region held over a
   range of patrols; a region holding at least ``min_share`` must be found as a cluster whose mean lies
   within ``tolerance`` of the region's oriented box (distance 0 inside it);
-* misplaced objects: on held-out patrols, the objects flagged by ``placement_facts.misplaced`` against the
+* misplaced objects: on held-out patrols, the objects flagged by ``misplaced.misplaced`` against the
   objects the truth marks unusual (and the patrol saw): precision and recall.
 """
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """The placement map on the floor plan (the original's Fig. 4): a class's mixture density projected on the
 floor, the furniture outlines of the semantic map, and the cluster means with their probabilities.
 
-Everything drawn comes from the KB: the stored model (``placement_facts.stored_places``) and the
+Everything drawn comes from the KB: the stored model (``places.stored_places``) and the
 semantic map's boxes (``containment.load_boxes``). The projection is exact: the (x, y) marginal of a
 Gaussian mixture is the mixture of the components' (x, y) marginals.
 """
@@ -149,7 +149,7 @@ def plot_class(store: Store, cls: str, path: str | Path, *, dpi: int = 150) -> P
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from reasoner.placement_facts import stored_places
+    from reasoner.placement.places import stored_places
 
     model = stored_places(store, cls).get(cls)
     if model is None:
@@ -172,7 +172,7 @@ def plot_grid(store: Store, path: str | Path, classes: Sequence[str] | None = No
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from reasoner.placement_facts import stored_places
+    from reasoner.placement.places import stored_places
     from reasoner.resolution import local_name
 
     models = stored_places(store)

@@ -24,7 +24,7 @@ def parse_time(text: str) -> datetime:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    from reasoner.placement_facts import DEFAULT_K, MAX_COMPONENTS, MIN_WEIGHT
+    from reasoner.placement.facts import DEFAULT_K, MAX_COMPONENTS, MIN_WEIGHT
 
     parser = subparsers.add_parser(
         "learn", help=HELP,
@@ -50,7 +50,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from reasoner.placement_facts import learn_placements, stored_places
+    from reasoner.placement.facts import learn_placements
+    from reasoner.placement.places import stored_places
 
     if args.max_components < 1:
         raise UsageError("--max-components must be at least 1")

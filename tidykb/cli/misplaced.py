@@ -13,7 +13,7 @@ HELP = "list the objects of a patrol that are out of place (needs `tidykb learn`
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    from reasoner.placement_facts import MIN_CONFIDENCE, MISPLACED_BELOW
+    from reasoner.placement.misplaced import MIN_CONFIDENCE, MISPLACED_BELOW
 
     parser = subparsers.add_parser(
         "misplaced", help=HELP,
@@ -38,7 +38,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from reasoner.placement_facts import MisplacedContext, misplaced
+    from reasoner.placement.misplaced import MisplacedContext, misplaced
     from reasoner.resolution import local_name
 
     if not 0.0 <= args.threshold <= 1.0:

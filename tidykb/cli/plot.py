@@ -31,7 +31,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run_placement(args: argparse.Namespace) -> int:
     from reasoner.placement import plot
-    from reasoner.placement_facts import stored_places
+    from reasoner.placement.places import stored_places
     from reasoner.resolution import class_iri, local_name
 
     if bool(args.cls) == bool(args.all):

@@ -24,7 +24,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from reasoner.placement_facts import stored_places
+    from reasoner.placement.places import stored_places
     from reasoner.resolution import class_iri, local_name
 
     cls = class_iri(args.cls)

@@ -24,7 +24,9 @@ from kb.ingest import ingest_many
 from kb.store import open_store
 from kb.vocab import PROV, tidy
 from reasoner.placement import evaluate
-from reasoner.placement_facts import MisplacedContext, learn_placements, misplaced, stored_places
+from reasoner.placement.facts import learn_placements
+from reasoner.placement.misplaced import MisplacedContext, misplaced
+from reasoner.placement.places import stored_places
 from reasoner.semantic_map import export_semantic_map
 from sim.record import record_days
 from sim.world import load_home

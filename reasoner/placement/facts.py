@@ -1,0 +1,196 @@
+"""Placement models as facts: fit a mixture per class from episodic memory and write them into
+``graphs.PLACEMENT``.
+
+* samples (`samples.class_samples`) fitted with ``reasoner.placement.fit_placements`` (optionally
+  recency-weighted, ``half_life`` days);
+* facts: one ``tidy:PlacementModel`` per class (covariance type, number of components, BIC, sample count,
+  time window, when fitted, ``prov:wasDerivedFrom`` the episodic graphs of its samples) with its
+  ``tidy:PlacementCluster`` s (weight, mean, covariance, density at the mean, probability, cost
+  ``floor(k / p)``, and the semantic-map region holding the mean, ``tidy:containedInRegion``), replacing
+  the graph as a whole (one atomic write).
+
+A cluster's ``tidy:probability`` is its share of the class's placements among the places asserted:
+clusters lighter than ``MIN_WEIGHT`` (BIC will spend a component on a handful of outlier detections)
+are not places and are left out, and the others' weights are renormalised. The stored mixture (what
+``misplaced`` computes with, read back by `places.stored_models`) is exactly the asserted clusters, so
+an outlier spot does not make itself look usual.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+
+import numpy as np
+from pyoxigraph import Literal, NamedNode, Triple
+
+from kb import graphs
+from kb.errors import UsageError
+from kb.store import Store
+from kb.vocab import PROV, RDF, XSD, individual, tidy
+from reasoner.placement.locator import Locator
+from reasoner.placement.samples import ClassSamples, class_samples, utc
+
+#: Covariance floor (m^2) matching the sensor's ~1 cm noise (see fit_placements).
+REG_COVAR = 1e-4
+#: Clusters lighter than this are outliers, not places.
+MIN_WEIGHT = 0.01
+#: A place holds detections from at least this many distinct days.
+MIN_CLUSTER_DAYS = 2
+DEFAULT_K = 100
+MAX_COMPONENTS = 8
+
+
+def _double(v: float) -> Literal:
+    return Literal(repr(float(v)), datatype=XSD.double)
+
+
+def _int(v: int) -> Literal:
+    return Literal(str(int(v)), datatype=XSD.integer)
+
+
+def _datetime(seconds: float) -> Literal:
+    t = datetime.fromtimestamp(float(seconds), tz=timezone.utc)
+    return Literal(t.strftime("%Y-%m-%dT%H:%M:%S") + (f".{t.microsecond:06d}".rstrip("0") if t.microsecond else "")
+                   + "Z", datatype=XSD.dateTime)
+
+@dataclass(frozen=True)
+class FitSummary:
+    classes: int
+    clusters: int
+    skipped: tuple[str, ...]  # classes with too few samples
+    triples: int
+    samples: int = 0
+    dropped_clusters: int = 0  # components lighter than min_weight, not asserted as places
+    window: tuple[str, str] | None = None  # first and last detection time used
+    engine: str = "fast"
+    half_life: float | None = None
+    seconds: dict[str, float] = field(default_factory=dict)  # time per step
+
+
+def _places(mix, samples: ClassSamples, min_weight: float, min_days: int) -> np.ndarray:
+    """The components of a mixture that are places: weight at least ``min_weight`` and detections
+    (each assigned to its most responsible component) from at least ``min_days`` distinct days. One
+    patrol's sightings of an object left somewhere odd are not a place, however many views saw it."""
+    from reasoner.placement.probability import log_density
+
+    logp = np.stack([np.log(w) + log_density(np.ones(1), mu[None], cov[None], samples.points)
+                     for w, mu, cov in zip(mix.weights, mix.means, mix.covariances)])
+    owner = np.argmax(logp, axis=0)
+    day = (samples.seconds // 86400).astype(np.int64)
+    days = np.array([len(np.unique(day[owner == k])) for k in range(mix.n_components)])
+    return np.flatnonzero((mix.weights >= min_weight) & (days >= min_days))
+
+
+def learn_placements(store: Store, *, engine: str = "fast", k: int = DEFAULT_K, seed: int = 0,
+                     since: datetime | None = None, until: datetime | None = None,
+                     before: datetime | None = None, half_life: float | None = None,
+                     max_components: int = MAX_COMPONENTS, min_weight: float = MIN_WEIGHT,
+                     min_days: int = MIN_CLUSTER_DAYS, reg_covar: float = REG_COVAR, device=None) -> FitSummary:
+    """Fit every class on its detections in [since, until) and replace ``graphs.PLACEMENT`` with the models.
+
+    When no class could be fitted (no detections in the window) the placement graph is left as it was.
+
+    ``before`` is the old name of ``until``. ``half_life`` (days, fast engine only) weights each
+    detection by ``0.5 ** (age / half_life)``, the age counted from the newest detection used (or from
+    ``until`` when given), so the map follows habits that change. ``k`` scales the planner costs.
+    """
+    import time
+
+    from reasoner.containment import DEFAULT_TOLERANCE
+    from reasoner.placement import PlacementProbability, fit_placements, half_life_weights
+    from reasoner.placement.model import MIN_SAMPLES
+
+    if k <= 0:
+        raise UsageError(f"k must be > 0, not {k}")
+    if half_life is not None and not half_life > 0:
+        raise UsageError(f"the half-life must be a positive number of days, not {half_life}")
+    if half_life is not None and engine != "fast":
+        raise UsageError("recency weighting (--half-life) needs the fast engine: scikit-learn's "
+                         "GaussianMixture takes no sample weights")
+    if not 0 <= min_weight < 1:
+        raise UsageError(f"min_weight must be in [0, 1), not {min_weight}")
+    until = until if until is not None else before
+    if since is not None and until is not None and utc(since) >= utc(until):
+        raise UsageError(f"empty time window: since {since.isoformat()} is not before until {until.isoformat()}")
+    steps: dict[str, float] = {}
+    t = time.perf_counter()
+    data = class_samples(store, since=since, until=until)
+    steps["samples"] = time.perf_counter() - t
+    weights = None
+    if half_life is not None and data:
+        ref = utc(until).timestamp() if until is not None else max(float(s.seconds.max()) for s in data.values())
+        weights = {c: half_life_weights(s.seconds, half_life, now=ref) for c, s in data.items()}
+    t = time.perf_counter()
+    fitted = fit_placements({c: s.points for c, s in data.items()}, weights=weights, engine=engine, seed=seed,
+                            max_components=max_components, reg_covar=reg_covar, device=device)
+    steps["fit"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    now = datetime.now(timezone.utc).replace(microsecond=0)
+    stamp = now.strftime("%Y%m%dT%H%M%SZ")
+    classes = sorted(fitted)
+    kept = {c: _places(fitted[c], data[c], min_weight, min_days) for c in classes}
+    for c in classes:  # a model keeps at least its heaviest cluster
+        if not len(kept[c]):
+            kept[c] = np.array([int(np.argmax(fitted[c].weights))])
+    # One region lookup for every kept mean of every class (one box query, one vectorised test).
+    all_means = np.concatenate([fitted[c].means[kept[c]] for c in classes]) if classes else np.zeros((0, 3))
+    where = Locator(store, tolerance=DEFAULT_TOLERANCE).regions(all_means) if len(all_means) else []
+    steps["regions"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    triples: list[Triple] = []
+    n_clusters = dropped = 0
+    offset = 0
+    for cls in classes:
+        mix, keep, s = fitted[cls], kept[cls], data[cls]
+        name = cls.rsplit("#", 1)[-1]
+        model = individual(f"placement/{name}/{stamp}")
+        triples += [Triple(model, RDF.type, tidy.PlacementModel), Triple(model, tidy.forClass, NamedNode(cls)),
+                    Triple(model, tidy.sampleCount, _int(mix.n_samples)),
+                    Triple(model, tidy.covarianceType, Literal(mix.covariance_type)),
+                    Triple(model, tidy.nComponents, _int(mix.n_components)),
+                    Triple(model, tidy.bic, _double(mix.bic)),
+                    Triple(model, tidy.fittedAt, Literal(now.strftime("%Y-%m-%dT%H:%M:%SZ"), datatype=XSD.dateTime)),
+                    Triple(model, tidy.windowStart, _datetime(s.seconds.min())),
+                    Triple(model, tidy.windowEnd, _datetime(s.seconds.max()))]
+        if half_life is not None:
+            triples.append(Triple(model, tidy.halfLifeDays, _double(half_life)))
+        triples += [Triple(model, PROV.wasDerivedFrom, NamedNode(g)) for g in s.graphs]
+        w = mix.weights[keep] / mix.weights[keep].sum()
+        prob = PlacementProbability(w, mix.means[keep], mix.covariances[keep], seed=seed)
+        density = prob.density_at_means()
+        for j, (m, p) in enumerate(zip(keep, w)):
+            c = individual(f"placement/{name}/{stamp}/cluster-{int(m)}")
+            mean = mix.means[m]
+            cov = [[round(float(v), 12) for v in row] for row in mix.covariances[m]]
+            triples += [Triple(model, tidy.hasCluster, c), Triple(c, RDF.type, tidy.PlacementCluster),
+                        Triple(c, tidy.weight, _double(mix.weights[m])), Triple(c, tidy.meanX, _double(mean[0])),
+                        Triple(c, tidy.meanY, _double(mean[1])), Triple(c, tidy.meanZ, _double(mean[2])),
+                        Triple(c, tidy.covariance, Literal(json.dumps(cov))),
+                        Triple(c, tidy.densityAtMean, _double(density[j])),
+                        Triple(c, tidy.probability, _double(p)),
+                        Triple(c, tidy.cost, _int(math.floor(k / p)))]
+            region = where[offset + j][0]
+            if region is not None:
+                triples.append(Triple(c, tidy.containedInRegion, NamedNode(region)))
+            n_clusters += 1
+        offset += len(keep)
+        dropped += mix.n_components - len(keep)
+    if classes:  # nothing learned (an empty window, no memory): keep the models there are
+        store.replace_graph(graphs.PLACEMENT, triples)
+    steps["write"] = time.perf_counter() - t
+    skipped = tuple(sorted(c.rsplit("#", 1)[-1] for c, s in data.items() if len(s) < MIN_SAMPLES))
+    used = [data[c] for c in classes]
+    window = None
+    if used:
+        window = (str(_datetime(min(s.seconds.min() for s in used)).value),
+                  str(_datetime(max(s.seconds.max() for s in used)).value))
+    return FitSummary(len(fitted), n_clusters, skipped, len(triples), sum(len(s) for s in used), dropped,
+                      window, engine, half_life, steps)
+
+
+__all__ = ["learn_placements", "FitSummary", "DEFAULT_K", "MAX_COMPONENTS", "MIN_CLUSTER_DAYS", "MIN_WEIGHT",
+           "REG_COVAR"]

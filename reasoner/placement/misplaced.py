@@ -1,0 +1,235 @@
+"""Misplaced objects: a patrol's sightings of portable classes (``queries/portable_classes.rq``), merged per
+object (one object is seen from several stops), whose probability under the stored model of their class
+(``PlacementProbability``, read back from the KB by `places.stored_models`) is below ``MISPLACED_BELOW``,
+with a few semantic rules on top (see `misplaced`).
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from datetime import datetime, timedelta
+
+import numpy as np
+
+from kb.queries import select
+from kb.store import Store
+from reasoner.placement.locator import Locator
+from reasoner.placement.patrols import find_patrol, patrols
+from reasoner.placement.places import stored_models, stored_places
+from reasoner.placement.samples import class_samples
+
+#: Below this probability a sighting is unusual for its class.
+MISPLACED_BELOW = 0.05
+#: Sightings of one class within this distance (m) in one patrol are one object.
+SAME_OBJECT = 0.15
+#: Sightings of two classes this close (m) in one patrol are one object seen as two look-alikes.
+SAME_SPOT = 0.06
+#: A misplaced object needs one detection at least this confident.
+MIN_CONFIDENCE = 0.55
+#: A region where memory saw a class on this many distinct days is one of its (rare) habits.
+MIN_REGION_DAYS = 3
+#: Two classes reported at one spot on this many patrols are look-alikes to the detector.
+MIN_LOOKALIKE = 3
+
+
+@dataclass(frozen=True)
+class Misplaced:
+    """An object of a patrol that is unusual where it is."""
+
+    cls: str
+    position: tuple[float, float, float]
+    probability: float
+    detections: tuple[str, ...]
+    obj: str | None = None  # the instance, when memory knows it
+    region: str | None = None  # the semantic-map node it is in (a region or furniture), if any
+    region_label: str | None = None
+
+    def as_dict(self) -> dict[str, object]:
+        return {"class": self.cls, "position": list(self.position), "probability": self.probability,
+                "region": self.region, "region_label": self.region_label, "object": self.obj,
+                "detections": list(self.detections)}
+
+
+@dataclass(frozen=True)
+class _Sighting:
+    detection: str
+    cls: str
+    obj: str | None
+    position: tuple[float, float, float]
+    confidence: float
+
+
+def _merge(sightings: Sequence[_Sighting]) -> list[list[_Sighting]]:
+    """Group one patrol's sightings of a class into objects (greedy, by distance to the group's first):
+    one object is seen from several stops."""
+    groups: list[list[_Sighting]] = []
+    for s in sightings:
+        for g in groups:
+            if g[0].cls == s.cls and (s.obj == g[0].obj) and math.dist(g[0].position, s.position) < SAME_OBJECT:
+                g.append(s)
+                break
+        else:
+            groups.append([s])
+    return groups
+
+
+def _seen_as_other(group: list[_Sighting], groups: list[list[_Sighting]]) -> bool:
+    """The same spot was seen, more confidently, as another class on this patrol: a look-alike
+    confusion of the detector (a cup reported as a wine glass), not a second object."""
+    mine = sum(s.confidence for s in group)
+    pos = np.mean([s.position for s in group], axis=0)
+    for other in groups:
+        if other is group or other[0].cls == group[0].cls:
+            continue
+        if (np.linalg.norm(np.mean([s.position for s in other], axis=0) - pos) < SAME_SPOT
+                and sum(s.confidence for s in other) > mine):
+            return True
+    return False
+
+
+def patrol_sightings(store: Store, episode: str | None = None) -> list[_Sighting]:
+    rows = select(store, "patrol_sightings", episode=episode).rows
+    out = []
+    for r in rows:
+        conf = r["confidence"]
+        obj = r["object"]
+        out.append(_Sighting(r["detection"].value, r["class"].value, None if obj is None else obj.value,  # type: ignore[union-attr]
+                             (float(r["x"].value), float(r["y"].value), float(r["z"].value)),  # type: ignore[union-attr]
+                             1.0 if conf is None else float(conf.value)))
+    return out
+
+@dataclass
+class MisplacedContext:
+    """What `misplaced` reads from the KB besides the patrol: built once, reused over many patrols."""
+
+    models: dict
+    portable: set[str]
+    usual: dict[str, set[str]]          # class -> regions holding one of its places
+    locator: Locator
+    store: Store
+
+    @classmethod
+    def load(cls, store: Store, tolerance: float = 0.05) -> "MisplacedContext":
+        places = stored_places(store)
+        return cls(models=stored_models(store),
+                   portable={str(r["class"]) for r in select(store, "portable_classes").python_rows()},
+                   usual={c: {p.region for p in m.places if p.region} for c, m in places.items()},
+                   locator=Locator(store, tolerance), store=store)
+
+    def window(self) -> tuple[datetime | None, datetime | None]:
+        """The span of the stored models' samples (the memory they were learned from)."""
+        if not hasattr(self, "_window"):
+            ends = [m.window for m in stored_places(self.store).values() if m.window[0] and m.window[1]]
+            self._window = (None, None)
+            if ends:
+                self._window = (datetime.fromisoformat(min(e[0] for e in ends).replace("Z", "+00:00")),  # type: ignore[assignment]
+                                datetime.fromisoformat(max(e[1] for e in ends).replace("Z", "+00:00"))
+                                + timedelta(seconds=1))
+        return self._window
+
+    def lookalikes(self, cls: str) -> set[str]:
+        """Classes memory has seen ``cls`` confused with: both reported at one spot (``SAME_SPOT``) on
+        one patrol, on at least ``MIN_LOOKALIKE`` patrols of the models' window."""
+        if not hasattr(self, "_lookalikes"):
+            since, until = self.window()
+            params = {k: v for k, v in (("since", since), ("until", until)) if v is not None}
+            by_episode: dict[str, list[tuple[str, float, float, float]]] = {}
+            for r in select(self.store, "episode_detections", **params).rows:
+                by_episode.setdefault(r["episode"].value, []).append(  # type: ignore[union-attr]
+                    (r["class"].value, float(r["x"].value), float(r["y"].value), float(r["z"].value)))  # type: ignore[union-attr]
+            pairs: dict[tuple[str, str], int] = {}
+            for rows in by_episode.values():
+                names = [r[0] for r in rows]
+                xyz = np.array([r[1:] for r in rows])
+                close = np.linalg.norm(xyz[:, None] - xyz[None], axis=-1) < SAME_SPOT
+                seen = set()
+                for i, j in zip(*np.nonzero(np.triu(close, 1))):
+                    a, b = names[i], names[j]
+                    if a != b:
+                        seen.add((min(a, b), max(a, b)))
+                for pair in seen:
+                    pairs[pair] = pairs.get(pair, 0) + 1
+            self._lookalikes: dict[str, set[str]] = {}
+            for (a, b), n in pairs.items():
+                if n >= MIN_LOOKALIKE:
+                    self._lookalikes.setdefault(a, set()).add(b)
+                    self._lookalikes.setdefault(b, set()).add(a)
+        return self._lookalikes.get(cls, set())
+
+    def region_days(self, cls: str) -> dict[str, int]:
+        """Region IRI -> on how many distinct days memory saw ``cls`` there, within the models' window
+        (every class at once, on first use: one query and one vectorised box test)."""
+        if not hasattr(self, "_days_by_class"):
+            since, until = self.window()
+            days: dict[str, dict[str, set[int]]] = {}
+            for c, data in class_samples(self.store, since=since, until=until).items():
+                per = days.setdefault(c, {})
+                for (region, _), t in zip(self.locator.regions(data.points), data.seconds):
+                    if region is not None:
+                        per.setdefault(region, set()).add(int(t // 86400))
+            self._days_by_class = {c: {r: len(d) for r, d in per.items()} for c, per in days.items()}
+        return self._days_by_class.get(cls, {})
+
+    def episode(self, patrol: str | None) -> str | None:
+        """`find_patrol`, with the patrols read once."""
+        if patrol in (None, "", "latest") or str(patrol).startswith(("http://", "https://")):
+            return find_patrol(self.store, patrol)
+        if not hasattr(self, "_patrols"):
+            self._patrols = {p.label: p.episode for p in patrols(self.store) if p.label}
+        if patrol not in self._patrols:
+            return find_patrol(self.store, patrol)  # raises with the hint
+        return self._patrols[patrol]
+
+
+def misplaced(store: Store, *, below: float = MISPLACED_BELOW, patrol: str | None = None,
+              min_confidence: float = MIN_CONFIDENCE, by_region: bool = True, min_days: int = MIN_REGION_DAYS,
+              lookalikes: bool = True, context: MisplacedContext | None = None,
+              models: dict | None = None) -> list[Misplaced]:
+    """The objects of portable classes seen on a patrol (default the latest; a label or episode IRI)
+    whose placement probability is below ``below``, least probable first, with the region they are in.
+
+    An object is the patrol's sightings of one class within ``SAME_OBJECT`` of each other, at their
+    mean position; its probability is the calibrated p of that position under the class's stored
+    model. Below ``below`` it is reported, unless
+    * its best detection is below ``min_confidence`` (single low-score detections are mostly the
+      detector's false positives), or the spot was seen more confidently as another class on the
+      patrol (a look-alike confusion);
+    * ``by_region``: the semantic-map region it is in holds one of the class's places (a low-density
+      spot of a region where the class is kept), or memory saw the class in that region on at least
+      ``min_days`` distinct days of the model's window (a rare habit too sparse for a mixture component,
+      such as forks on the dining table at lunch; a misplaced object is put away within a day or so);
+    * ``lookalikes``: it was seen once, at a spot usual for a class memory has seen this one confused
+      with (`MisplacedContext.lookalikes`: a hair drier reported as a toothbrush where hair driers are
+      kept); an object reported as the same class from two views is taken at its word.
+    ``context`` (`MisplacedContext.load`) carries the facts when evaluating many patrols.
+    """
+    ctx = context if context is not None else MisplacedContext.load(store)
+    models = ctx.models if models is None else models
+    sightings = patrol_sightings(store, ctx.episode(patrol))
+    groups = _merge([s for s in sightings if s.cls in ctx.portable])
+    found = []
+    for g in groups:
+        if g[0].cls not in models or max(s.confidence for s in g) < min_confidence or _seen_as_other(g, groups):
+            continue
+        pos = np.mean([s.position for s in g], axis=0)
+        p = float(models[g[0].cls].probability(pos.reshape(1, 3))[0])
+        if p < below:
+            found.append((g, pos, p))
+    where = ctx.locator.regions([pos for _, pos, _ in found]) if found else []
+    out = []
+    for (g, pos, p), (region, label) in zip(found, where):
+        cls = g[0].cls
+        if by_region and region is not None and (region in ctx.usual.get(cls, ())
+                                                 or ctx.region_days(cls).get(region, 0) >= min_days):
+            continue
+        if lookalikes and len(g) == 1 and any(other in models and models[other].probability(pos.reshape(1, 3))[0] >= below
+                              for other in ctx.lookalikes(cls)):
+            continue  # usual for a class the detector takes this one for: most likely that object
+        out.append(Misplaced(cls, (float(pos[0]), float(pos[1]), float(pos[2])), p,
+                             tuple(s.detection for s in g), g[0].obj, region, label))
+    return sorted(out, key=lambda m: (m.probability, m.cls))
+
+
+__all__ = ["misplaced", "Misplaced", "MisplacedContext", "patrol_sightings", "MISPLACED_BELOW", "MIN_CONFIDENCE",
+           "MIN_REGION_DAYS", "MIN_LOOKALIKE", "SAME_OBJECT", "SAME_SPOT"]

@@ -13,11 +13,15 @@ SHAPES = NamedNode(GRAPH_BASE + "shapes")
 SEMANTIC_MAP = NamedNode(GRAPH_BASE + "semantic-map")
 PLACEMENT = NamedNode(GRAPH_BASE + "placement")
 COMMONSENSE = NamedNode(GRAPH_BASE + "commonsense")
+# Free space and goal poses of the latest tidy task (reasoner.semantic.goal_poses), replaced per task.
+FREE_SPACE = NamedNode(GRAPH_BASE + "free-space")
 EPISODIC_PREFIX = GRAPH_BASE + "episodic/"
 # `tidykb load data.ttl` with no --graph: the triples go to a graph named after the file.
 FILE_PREFIX = GRAPH_BASE + "file/"
 # Writes go to a staging graph first and are moved into place in one update (see kb.store).
 STAGING_PREFIX = GRAPH_BASE + "staging/"
+# Graphs being bulk-loaded, so that a load cut short by a crash is undone (kb.backends.oxigraph_store).
+JOURNAL = NamedNode(STAGING_PREFIX + "journal")
 
 # Short names accepted wherever a graph is named on the command line.
 ALIASES: dict[str, NamedNode] = {
@@ -26,6 +30,7 @@ ALIASES: dict[str, NamedNode] = {
     "semantic-map": SEMANTIC_MAP,
     "placement": PLACEMENT,
     "commonsense": COMMONSENSE,
+    "free-space": FREE_SPACE,
 }
 
 _SAFE = re.compile(r"[^A-Za-z0-9._-]+")

@@ -75,12 +75,13 @@ class Execution:
 
 def _scene_from_truth(env, truth: dict, task) -> None:
     """The items to tidy where the sim's truth has them at the last patrol, with whatever else stands in
-    the regions of the task (the rest of the home stays parked: it plays no part in the checks)."""
+    the regions of the task, where they pick from and where they go (the rest of the home stays parked:
+    it plays no part in the checks)."""
     objects = truth["patrols"][-1]["objects"]
     regions = {s.name for s in task.spots}
     items = {i.name for i in task.items}
     env.place({oid: (o["position"], o.get("yaw", 0.0)) for oid, o in objects.items()
-               if oid in items or o.get("region") in regions - {i.spot for i in task.items}})
+               if oid in items or o.get("region") in regions})
     env.settle(0.5)
 
 
@@ -211,8 +212,13 @@ def run_demo(out_dir: Path, *, days: int = 41, seed: int = 0, store: Store | Non
     if found:
         report.placement_map = _placement_map(store, found[0].cls, out_dir / "plan" / "placement_map.png", report)
 
+    wanted = None if objects is None else [o for o in objects if o in names]
+    if objects is not None and len(wanted) < len(objects):  # type: ignore[arg-type]
+        report.lines.append("not flagged as misplaced, so not tidied: "
+                            + ", ".join(o for o in objects if o not in names))
+        wanted = wanted or list(objects)  # none flagged: plan_tidy says so
     t = time.perf_counter()
-    report.plan = plan_tidy(store, out_dir / "plan", objects=objects, truth=truth, name="demo")
+    report.plan = plan_tidy(store, out_dir / "plan", objects=wanted, truth=truth, name="demo")
     report.time("resolve + plan", t)
     if not report.plan.solved:
         return report

@@ -2,15 +2,18 @@
 
 Where each piece comes from:
 
-* the objects to tidy: the latest patrol's misplaced objects (``placement_facts.misplaced``: portable
-  class, placement probability below 0.05), or one chosen by id;
+* the objects to tidy: the latest patrol's misplaced objects (``placement.misplaced``: portable
+  class, placement probability below 0.05), or those chosen by id; several may share a region;
 * where they are: the region holding each one (``containment.locate``, SPARQL ``regions.rq`` /
   ``region_containers.rq`` underneath);
 * where they may go: ``resolution.resolve`` per class; a region's cost is ``floor(k / p)`` of its most
   probable candidate (several clusters of one region are one spot to the robot);
-* OPERABLE / ACCESSIBLE / OCCUPIED of each spot: ``containment.spot_facts`` (SPARQL ``spot_facts.rq`` plus
-  the latest patrol's detections), the map's cells folded into their region (a region is occupied when
-  any of its cells is: the robot looks at the whole region before placing);
+* room: a goal pose per (item, candidate region), the cluster mean moved to the nearest free pose within
+  the cluster's spread, clear of what the latest patrol saw and of the other items' reserved poses
+  (``semantic.goal_poses``, asserted in the free-space graph and read back by SPARQL
+  ``candidate_placements.rq``); a region without one is no candidate for that item (OCCUPIED for it);
+* OPERABLE / ACCESSIBLE of each spot: ``containment.spot_facts`` (SPARQL ``spot_facts.rq``), the map's
+  cells folded into their region;
 * doors: the map's doors on the way to each spot (``spot_facts.rq``); a closed door must end closed;
 * the robot: at the dock (``DOCK``), where every tidy run starts.
 
@@ -29,6 +32,7 @@ from dataclasses import dataclass, field
 from kb.errors import InputError
 from kb.store import Store
 from reasoner.planning.problem import Candidate, Door, Item, Spot, TidyTask
+from reasoner.semantic.goal_poses import ItemRequest, PlaceRequest, cluster_spread, region_of
 
 #: The robot's start: not a piece of furniture, so the executor takes it as wherever the robot is.
 DOCK = "dock"
@@ -57,6 +61,7 @@ class ItemSource:
     region: str
     probability: float
     candidates: tuple[tuple[str, float, int], ...]  # (region id, probability, cost), best first
+    no_room: tuple[str, ...] = ()  # candidate regions without a free pose for it
 
 
 @dataclass
@@ -129,7 +134,9 @@ def build_task(store: Store, *, objects: Sequence[str] | None = None, truth: Map
     from kb.queries import select
     from reasoner.containment import locate, spot_facts
     from reasoner.placement.misplaced import MISPLACED_BELOW, misplaced
+    from reasoner.placement.places import stored_places
     from reasoner.resolution import resolve
+    from reasoner.semantic.goal_poses import assert_plan, class_geometry, patrol_objects, region_surfaces, reserve
 
     found = misplaced(store, below=MISPLACED_BELOW if misplaced_below is None else misplaced_below)
     if not found and not list(select(store, "placement_mixtures")):
@@ -146,28 +153,17 @@ def build_task(store: Store, *, objects: Sequence[str] | None = None, truth: Map
     else:
         chosen = list(zip(names, found))
 
-    # Regions, their furniture and their cells' planning facts.
+    # Regions, their furniture and their cells' planning facts (OPERABLE, ACCESSIBLE, doors).
     rows = select(store, "regions").python_rows()
     parent = {str(r["node"]): str(r["parent"]) for r in rows if r.get("parent")}
-    facts = spot_facts(store)
-    region_facts: dict[str, dict] = {}
-    for f in facts:
-        rid = _region_id(f.iri, parent)
-        if rid is None:
-            continue
-        agg = region_facts.setdefault(rid, {"furniture": local(f.furniture), "operable": False,
-                                            "accessible": True, "occupied": False, "doors": set(),
-                                            "occupants": []})
-        agg["operable"] |= f.operable
-        agg["accessible"] &= f.accessible
-        agg["occupied"] |= f.occupied
-        agg["doors"] |= {local(d) for d in f.doors}
-        agg["occupants"] += list(f.occupants)
+    region_facts = _region_facts(spot_facts(store), parent)
 
     built = BuiltTask(task=None)  # type: ignore[arg-type]
     where = locate(store, [m.position for _, m in chosen]) if chosen else []
-    items: list[Item] = []
-    used: set[str] = set()
+    surfaces, up = region_surfaces(store)
+    clusters = {p.cluster: p for model in stored_places(store).values() for p in model.places}
+    requests: list[ItemRequest] = []
+    here: dict[str, str] = {}
     for (item_name, m), loc in zip(chosen, where):
         region = _region_id(loc.node, parent) or next(
             (local(c.iri) for c in loc.chain if "/region/" in c.iri), None)
@@ -176,47 +172,101 @@ def build_task(store: Store, *, objects: Sequence[str] | None = None, truth: Map
         if region is None or region not in region_facts:
             built.skipped.append(f"{item_name} ({local(m.cls)}) is on no region of the map")
             continue
-        if region in used:
-            built.skipped.append(f"{item_name} ({local(m.cls)}) shares {region} with another item")
-            continue
-        res = resolve(store, m.cls, k=k)
-        best: dict[str, float] = {}
-        for c in res.candidates:
-            rid = _region_id(c.region, parent) or _region_id(c.spot, parent)
-            if rid is None or rid == region or rid not in region_facts:
-                continue
-            best[rid] = max(best.get(rid, 0.0), c.probability)
-        ranked = sorted(best.items(), key=lambda kv: -kv[1])[:max_candidates]
-        cands = tuple(Candidate.from_probability(rid, p, k) for rid, p in ranked)
-        used.add(region)
-        items.append(Item(item_name, region, cands, local(m.cls)))
-        built.sources.append(ItemSource(item_name, local(m.cls), m.position, region, m.probability,
-                                        tuple((c.spot, c.probability or 0.0, c.cost) for c in cands)))
+        places = _place_requests(resolve(store, m.cls, k=k), region, surfaces, up, clusters, region_facts,
+                                 max_candidates)
+        here[item_name] = region
+        requests.append(ItemRequest(item_name, m.cls, m.position, m.detections, places))
+
+    # Goal poses: free space from the latest patrol, reserved per (item, place), asserted in the KB and
+    # read back by SPARQL (queries/candidate_placements.rq) to make the candidates.
+    seen, patrol = patrol_objects(store)
+    plan = reserve(requests, seen, surfaces, class_geometry(store))
+    plan.episode = patrol
+    assert_plan(store, plan)
+    candidates: dict[str, list[Candidate]] = {}
+    no_room: dict[str, list[str]] = {}
+    for r in select(store, "candidate_placements").python_rows():
+        rid = local(str(r["region"]))
+        if r["hasRoom"]:
+            pose = (float(r["x"]), float(r["y"]), float(r["z"]), float(r["yaw"]))  # type: ignore[arg-type]
+            candidates.setdefault(str(r["item"]), []).append(
+                Candidate.from_probability(rid, float(r["probability"]), k, pose))  # type: ignore[arg-type]
+        else:
+            no_room.setdefault(str(r["item"]), []).append(rid)
+    items: list[Item] = []
+    for req in requests:
+        cands = tuple(sorted(candidates.get(req.name, ()), key=lambda c: (c.cost, c.spot)))
+        items.append(Item(req.name, here[req.name], cands, local(req.cls), tuple(no_room.get(req.name, ()))))
+        built.sources.append(ItemSource(req.name, local(req.cls), req.position, here[req.name],
+                                        next(m.probability for n, m in chosen if n == req.name),
+                                        tuple((c.spot, c.probability or 0.0, c.cost) for c in cands),
+                                        tuple(no_room.get(req.name, ()))))
 
     wanted_regions = {i.spot for i in items} | {c.spot for i in items for c in i.candidates}
-    # Item being tidied do not block a spot: drop their own sightings from OCCUPIED.
-    spots = []
-    for rid in sorted(wanted_regions):
-        f = region_facts[rid]
-        occupants = [s for s in f["occupants"] if not any(
-            math.dist(s.position, src.position) < 0.15 for src in built.sources)]
-        spots.append(Spot(rid, f["furniture"] or rid, accessible=f["accessible"],
-                          occupied=bool(occupants) and rid not in {i.spot for i in items},
-                          operable=f["operable"]))
+    spots = [Spot(rid, region_facts[rid]["furniture"] or rid, accessible=region_facts[rid]["accessible"],
+                  operable=region_facts[rid]["operable"]) for rid in sorted(wanted_regions)]
+    built.task = TidyTask(robot="robot", robot_location=DOCK, items=tuple(items), spots=tuple(spots),
+                          doors=tuple(_doors(region_facts, wanted_regions)), name=name)
+    return built
+
+
+def _region_facts(facts: Sequence, parent: Mapping[str, str]) -> dict[str, dict]:
+    """The map's cells folded into their regions: a region is OPERABLE when a cell is, ACCESSIBLE when
+    every cell is, behind the doors of any of its cells."""
+    out: dict[str, dict] = {}
+    for f in facts:
+        rid = _region_id(f.iri, parent)
+        if rid is None:
+            continue
+        agg = out.setdefault(rid, {"furniture": local(f.furniture), "operable": False, "accessible": True,
+                                   "doors": set()})
+        agg["operable"] |= f.operable
+        agg["accessible"] &= f.accessible
+        agg["doors"] |= {local(d) for d in f.doors}
+    return out
+
+
+def _place_requests(res, region: str, surfaces: Mapping, up: Mapping, clusters: Mapping,
+                    region_facts: Mapping, max_candidates: int) -> tuple[ItemRequest, ...]:
+    """The item's candidate regions, most probable first (at most ``max_candidates``, never the region it
+    is on): per region its most probable place, aimed at that cluster's mean, with a spread that covers
+    every cluster of the class in the region (a commonsense place without a cluster: the whole region)."""
+    by_region: dict[str, list] = {}
+    for c in res.candidates:
+        riri = region_of(c.region, surfaces, up) or region_of(c.spot, surfaces, up)
+        if riri is None or local(riri) == region or local(riri) not in region_facts:
+            continue
+        by_region.setdefault(riri, []).append(c)
+    ranked = sorted(by_region.items(), key=lambda kv: (-max(c.probability for c in kv[1]), kv[0]))
+    out = []
+    for riri, cands in ranked[:max_candidates]:
+        best = max(cands, key=lambda c: c.probability)
+        surface = surfaces[riri]
+        own = [clusters[c.place_iri] for c in cands if c.place_iri in clusters]
+        lead = clusters.get(best.place_iri) or (own[0] if own else None)
+        if lead is None:
+            near, spread = surface.centre, math.hypot(*surface.half)
+        else:
+            near = (lead.mean[0], lead.mean[1])
+            spread = max(math.dist(near, p.mean[:2]) + cluster_spread(p.covariance) for p in own or [lead])
+        out.append(PlaceRequest(best.place_iri, riri, best.probability, near, spread,
+                                lead.cluster if lead is not None else None))
+    return tuple(out)
+
+
+def _doors(region_facts: Mapping[str, dict], regions: set[str]) -> list[Door]:
+    """The doors in front of the task's regions; a door shut now must end shut."""
     doors: dict[str, list[str]] = {}
-    for rid in sorted(wanted_regions):
+    for rid in sorted(regions):
         for d in sorted(region_facts[rid]["doors"]):
             doors.setdefault(d, []).append(rid)
-    door_list = []
+    out: list[Door] = []
     for d, rids in doors.items():
-        rids = [r for r in rids if not any(r in dd.spots for dd in door_list)]
-        if not rids:
-            continue
-        door_list.append(Door(d, region_facts[rids[0]]["furniture"], tuple(rids),
-                              open=all(region_facts[r]["accessible"] for r in rids)))
-    built.task = TidyTask(robot="robot", robot_location=DOCK, items=tuple(items), spots=tuple(spots),
-                          doors=tuple(door_list), name=name)
-    return built
+        rids = [r for r in rids if not any(r in dd.spots for dd in out)]
+        if rids:
+            out.append(Door(d, region_facts[rids[0]]["furniture"], tuple(rids),
+                            open=all(region_facts[r]["accessible"] for r in rids)))
+    return out
 
 
 __all__ = ["build_task", "BuiltTask", "ItemSource", "name_items", "DOCK"]

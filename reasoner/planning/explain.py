@@ -1,8 +1,8 @@
 """Say in a few lines why a tidy task has no plan, from the task model alone.
 
 The planner only answers "unsolvable"; the causes a person can act on are local to an item
-(no candidate, every candidate taken or unreachable) or to its current spot, so they are
-checked per item. The checks are sound for this domain: each one alone makes a goal
+(no candidate, no room in any, every candidate found full or unreachable) or to its current
+spot, so they are checked per item. The checks are sound for this domain: each one alone makes a goal
 unreachable.
 """
 from __future__ import annotations
@@ -23,7 +23,7 @@ def _unreachable_reason(task: TidyTask, spot_name: str) -> str | None:
     return "not ACCESSIBLE"
 
 
-def _item_reasons(task: TidyTask, item: Item, others_leaving: set[str]) -> list[str]:
+def _item_reasons(task: TidyTask, item: Item) -> list[str]:
     reasons: list[str] = []
     label = item.name + (f" ({item.cls})" if item.cls else "")
     why_source = _unreachable_reason(task, item.spot)
@@ -31,7 +31,8 @@ def _item_reasons(task: TidyTask, item: Item, others_leaving: set[str]) -> list[
         reasons.append(f"{label} cannot be picked: its spot {item.spot} is {why_source}")
     ranked = item.ranked_candidates()
     if not ranked:
-        reasons.append(f"no candidate spot for {label}")
+        full = f": no room for it in {', '.join(item.no_room)}" if item.no_room else ""
+        reasons.append(f"no candidate spot for {label}{full}")
         return reasons
     occupied, unreachable = [], []
     for c in ranked:
@@ -39,7 +40,7 @@ def _item_reasons(task: TidyTask, item: Item, others_leaving: set[str]) -> list[
         why = _unreachable_reason(task, c.spot)
         if why:
             unreachable.append(f"{c.spot} ({why})")
-        elif spot.occupied and c.spot not in others_leaving:
+        elif spot.occupied:
             occupied.append(c.spot)
     if len(occupied) == len(ranked):
         reasons.append(f"every candidate spot for {label} is OCCUPIED ({', '.join(occupied)})")
@@ -52,29 +53,9 @@ def _item_reasons(task: TidyTask, item: Item, others_leaving: set[str]) -> list[
 
 
 def explain(task: TidyTask) -> str:
-    """One line per cause found; empty if no single cause explains it."""
-    # Items are single-occupancy: too many items for the free candidate spots they share.
-    leaving = {i.spot for i in task.items}
+    """One line per cause found; empty if no single cause explains it. Room is not a cause here: a
+    spot holds many items, and the KB lists a candidate only where it reserved a pose for the item."""
     lines: list[str] = []
     for item in task.items:
-        lines += _item_reasons(task, item, leaving)
-    if not lines:
-        lines += _shared_spot_shortage(task, leaving)
+        lines += _item_reasons(task, item)
     return "\n".join(lines)
-
-
-def _shared_spot_shortage(task: TidyTask, leaving: set[str]) -> list[str]:
-    """Several items competing for fewer free spots than there are of them (pigeonhole)."""
-    free = {c.spot for i in task.items for c in i.candidates
-            if not task.spot(c.spot).occupied or c.spot in leaving}
-    wanted = {i.name: {c.spot for c in i.candidates} & free for i in task.items}
-    groups: dict[frozenset[str], list[str]] = {}
-    for name, spots in wanted.items():
-        groups.setdefault(frozenset(spots), []).append(name)
-    out = []
-    for spots, names in groups.items():
-        users = [n for n, s in wanted.items() if s and s <= spots]
-        if spots and len(users) > len(spots):
-            out.append(f"{len(users)} items ({', '.join(sorted(users))}) compete for "
-                       f"{len(spots)} free spot(s) ({', '.join(sorted(spots))})")
-    return out

@@ -113,7 +113,6 @@ def problem_text(task: TidyTask) -> tuple[str, NameMap]:
     out.append("  )")
 
     init = [f"(at {robot} {names[task.robot_location]})", f"(handempty {robot})"]
-    held = {i.spot for i in task.items}
     for s in task.spots:
         p = names[s.name]
         door = task.door_of(s.name)
@@ -123,7 +122,7 @@ def problem_text(task: TidyTask) -> tuple[str, NameMap]:
             init.append(f"(accessible {p})")
         if s.operable or door is not None:
             init.append(f"(operable {p})")
-        if s.occupied or s.name in held:
+        if s.occupied:
             init.append(f"(occupied {p})")
     for d in task.doors:
         p = names[d.name]

@@ -25,18 +25,24 @@ def placement_cost(probability: float, k: int = DEFAULT_COST_SCALE) -> int:
     return math.floor(k / probability)
 
 
+#: A goal pose: the object's centre (x, y, z, map frame, metres) and its yaw (radians).
+GoalPose = tuple[float, float, float, float]
+
+
 @dataclass(frozen=True)
 class Candidate:
-    """A spot where an item may go, with the cost of putting it there (lower is likelier)."""
+    """A spot where an item may go, with the cost of putting it there (lower is likelier) and the goal
+    pose the KB reserved for the item there (None: the executor finds room itself)."""
 
     spot: str
     cost: int
     probability: float | None = None
+    pose: GoalPose | None = None
 
     @classmethod
-    def from_probability(cls, spot: str, probability: float,
-                         k: int = DEFAULT_COST_SCALE) -> Candidate:
-        return cls(spot, placement_cost(probability, k), probability)
+    def from_probability(cls, spot: str, probability: float, k: int = DEFAULT_COST_SCALE,
+                         pose: GoalPose | None = None) -> Candidate:
+        return cls(spot, placement_cost(probability, k), probability, pose)
 
 
 @dataclass(frozen=True)
@@ -47,6 +53,8 @@ class Item:
     spot: str
     candidates: tuple[Candidate, ...]
     cls: str = ""  # its class (e.g. "Bottle"), for messages and labels only
+    #: Spots considered and left out because they have no room for this item (for explanations).
+    no_room: tuple[str, ...] = ()
 
     def ranked_candidates(self) -> tuple[Candidate, ...]:
         """Cheapest (most probable) first; ties by spot name so the order is deterministic."""
@@ -55,12 +63,12 @@ class Item:
 
 @dataclass(frozen=True)
 class Spot:
-    """A surface or shelf that holds one object.
+    """A surface or shelf (a region) that holds any number of objects.
 
     accessible: reachable now without opening anything; operable: inside an openable
     container (reachable while the container's door is open).
-    occupied: something that is not being tidied stands there. A tidied item's current spot
-    is occupied by that item implicitly.
+    occupied: no room at all (found full by the robot). Room for one item among others is the
+    KB's business: it lists a spot as an item's candidate only where it reserved a pose for it.
     """
 
     name: str
@@ -159,11 +167,6 @@ class TidyTask:
                 if c.cost < 0 or int(c.cost) != c.cost:
                     raise InputError(f"candidate cost for {item.name} on {c.spot} must be a "
                                      f"non-negative integer, got {c.cost}")
-        held: dict[str, str] = {}
-        for item in self.items:
-            if item.spot in held:
-                raise InputError(f"items {held[item.spot]} and {item.name} are both on {item.spot}")
-            held[item.spot] = item.name
         behind: dict[str, str] = {}
         for d in self.doors:
             for s in d.spots:

@@ -13,10 +13,10 @@ HELP = "the end-to-end tidy demo in the simulated home"
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "demo", help=HELP,
-        description="Simulate DAYS days (fast mode) with bottle_1 left on the coffee table before the last "
-                    "patrol, ingest the logs into a store (DIR/store, or the one --store names before the verb), "
+        description="Simulate DAYS days (fast mode) with bottle_1 left on the coffee table (or the objects "
+                    "--misplace names where it says) before the last patrol, ingest the logs into a store (DIR/store, or the one --store names before the verb), "
                     "export the semantic map, learn the "
-                    "placements, find the misplaced objects, plan the tidy-up of the bottle and execute it in "
+                    "placements, find the misplaced objects, plan the tidy-up of those objects and execute it in "
                     "the MuJoCo home; prints the plan, the physically checked outcome, the pictures and the "
                     "time of each stage.")
     parser.add_argument("-o", "--out", default="tidykb-demo", metavar="DIR", help="output directory")
@@ -27,6 +27,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         help="chance that a grasp is aimed at a mis-perceived position and misses (default 0)")
     parser.add_argument("--door-stuck-rate", type=float, default=0.0, metavar="R",
                         help="chance that a door is stuck (hinge friction) at an opening attempt (default 0)")
+    parser.add_argument("--misplace", action="append", default=[], metavar="OBJECT=REGION",
+                        help="leave OBJECT (a sim object id, e.g. cup_1) on REGION (e.g. sofa_seat) before the last "
+                             "patrol and tidy it (repeatable: every object named is tidied in one plan; default "
+                             "bottle_1=coffee_table_top)")
     parser.add_argument("--occupy", action="append", default=[], metavar="REGION",
                         help="fill REGION (e.g. fridge_shelf_1) before execution: the KB believes it free, the "
                              "robot finds it full and uses the next candidate (repeatable)")
@@ -45,7 +49,8 @@ def _progress(quiet: bool):
 
 def run(args: argparse.Namespace) -> int:
     from kb.store import open_store
-    from reasoner.demo import run_demo
+    from reasoner.demo import DEMO_MISPLACEMENT, run_demo
+    from tidykb.cli.sim import parse_misplacements
 
     out = Path(args.out)
     for name in ("grasp_failure_rate", "door_stuck_rate"):
@@ -53,9 +58,11 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError(f"--{name.replace('_', '-')} must be between 0 and 1")
     # An explicit --store is honoured (re-running into it is safe: each log's graph is replaced, the
     # placement graph relearned); without one the demo keeps its own store in DIR/store.
+    misplace = parse_misplacements(args.misplace) or [DEMO_MISPLACEMENT]
     store = open_store(args.store) if args.store else None
     try:
         report = run_demo(out, days=args.days, seed=args.seed, execute_in_sim=not args.no_execute, store=store,
+                          misplacements=misplace, objects=[obj for obj, _ in misplace],
                           progress=_progress(args.quiet), occupy=args.occupy,
                           grasp_failure_rate=args.grasp_failure_rate, door_stuck_rate=args.door_stuck_rate)
     finally:

@@ -55,19 +55,26 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     export.set_defaults(func=run_export)
 
 
-def _parse_misplacements(items: list[str]) -> list[tuple[str, str]]:
+def parse_misplacements(items: list[str]) -> list[tuple[str, str]]:
+    """``--misplace OBJECT=REGION`` values as (object id, region id) pairs, each checked against the home."""
+    from sim.world import load_home
+
+    home = load_home()
     out = []
     for item in items:
         obj, sep, region = item.partition("=")
         if not sep or not obj or not region:
             raise UsageError(f"--misplace {item!r}: expected OBJECT=REGION")
+        try:
+            home.object(obj), home.region(region)
+        except KeyError as err:
+            raise UsageError(f"--misplace: {err.args[0]}") from None
         out.append((obj, region))
     return out
 
 
 def run_record(args: argparse.Namespace) -> int:
     from sim.record import record_days
-    from sim.world import load_home
 
     try:
         start = datetime.strptime(args.start, "%Y-%m-%d").replace(tzinfo=timezone.utc)
@@ -75,13 +82,7 @@ def run_record(args: argparse.Namespace) -> int:
         raise UsageError(f"--start {args.start!r}: expected YYYY-MM-DD") from None
     if args.days < 1:
         raise UsageError("--days must be at least 1")
-    misplace = _parse_misplacements(args.misplace)
-    home = load_home()
-    for obj, region in misplace:
-        try:
-            home.object(obj), home.region(region)
-        except KeyError as err:
-            raise UsageError(f"--misplace: {err.args[0]}") from None
+    misplace = parse_misplacements(args.misplace)
     bar = None
     if not args.quiet:
         from tqdm import tqdm

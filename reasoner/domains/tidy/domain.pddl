@@ -12,6 +12,14 @@
 ;   (the FD translator turns it into an extra action parameter).
 ; - (accessible ?s) is static here: reachable without opening anything. A spot behind a
 ;   door is (operable ?s) and is reachable exactly while its door is open.
+; - A spot is a region that holds many things. Room is not counted here: the KB reserves a
+;   goal pose for each (item, candidate spot) pair (reasoner.semantic.goal_poses), clear of
+;   everything the patrol saw and of every other reserved pose, and lists as candidates only
+;   the spots where it found one. So any set of placements the plan picks fits together, and
+;   picking an item frees its own footprint only (a plan never needs to count on it).
+;   (occupied ?s) means the spot has no room at all: the robot found it full on arrival and
+;   replanned. Discrete reserved poses instead of a numeric capacity fluent keep the domain
+;   in the STRIPS + action-costs fragment that A* with LM-cut (the optimal search) accepts.
 (define (domain tidy)
   (:requirements :strips :typing :negative-preconditions :disjunctive-preconditions
                  :existential-preconditions :action-costs)
@@ -50,7 +58,7 @@
                        (or (accessible ?s)
                            (exists (?d - door) (and (operable ?s) (door-of ?d ?s) (door-open ?d)))))
     :effect (and (onhand ?r ?o) (not (handempty ?r))
-                 (not (on ?o ?s)) (not (occupied ?s)) (not (tidied ?o))
+                 (not (on ?o ?s)) (not (tidied ?o))
                  (increase (total-cost) 1)))
 
   (:action place
@@ -59,7 +67,7 @@
                        (not (occupied ?s))
                        (or (accessible ?s)
                            (exists (?d - door) (and (operable ?s) (door-of ?d ?s) (door-open ?d)))))
-    :effect (and (on ?o ?s) (occupied ?s) (tidied ?o) (handempty ?r)
+    :effect (and (on ?o ?s) (tidied ?o) (handempty ?r)
                  (not (onhand ?r ?o))
                  (increase (total-cost) (place-cost ?o ?s))))
 

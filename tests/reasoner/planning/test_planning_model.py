@@ -50,8 +50,10 @@ def test_explain_door_makes_it_reachable() -> None:
     assert explain.explain(task) == ""
 
 
-def test_explain_competition_for_one_spot() -> None:
+def test_two_items_may_share_a_spot_and_no_room_is_explained() -> None:
     spots = (Spot("a", "room"), Spot("b", "room"), Spot("shelf", "room"))
-    items = (Item("cup", "a", (Candidate("shelf", 1),)), Item("mug", "b", (Candidate("shelf", 1),)))
-    assert "2 items (cup, mug) compete for 1 free spot(s) (shelf)" in \
-        explain.explain(TidyTask("r", "room", items, spots))
+    items = (Item("cup", "a", (Candidate("shelf", 1),)), Item("mug", "a", (Candidate("shelf", 1),)))
+    assert explain.explain(TidyTask("r", "room", items, spots)) == ""  # a region holds both
+    full = (Item("cup", "a", (), "Cup", no_room=("shelf", "b")),)
+    assert "no candidate spot for cup (Cup): no room for it in shelf, b" in \
+        explain.explain(TidyTask("r", "room", full, spots))

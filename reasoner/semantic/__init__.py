@@ -1,0 +1,1 @@
+"""The semantic map and what follows from it: containment, free space on surfaces, goal poses."""

@@ -30,9 +30,11 @@ from collections.abc import Callable, Mapping
 
 import numpy as np
 
-from reasoner.execution import checks, motions
+from reasoner.execution import checks
+from reasoner.execution.motions import actuation, arm, base, doors, grasping, kinematics
 from reasoner.execution.action_log import ActionLog
 from reasoner.execution.statemachine import Outcome
+from sim import robot as robot_model
 from sim.env import HomeEnv
 
 #: The spot name a replanned task gives the item already on the robot's tray (``sim_task.TRAY``).
@@ -78,7 +80,7 @@ def free_place_point(env: HomeEnv, region_id: str, item: str) -> tuple[float, fl
     for u, v in sorted(((u, v) for u in us for v in vs), key=lambda p: abs(p[0]) + abs(p[1] - v0)):
         x, y, _ = r.to_world(u, v, 0.0)
         if all(math.hypot(x - p[0], y - p[1]) > radius + q + 0.02 for p, q in others):
-            return r.to_world(u, v, r.floor_z + h + motions.grasp_height(h) + 0.01)
+            return r.to_world(u, v, r.floor_z + h + grasping.grasp_height(h) + 0.01)
     return None
 
 
@@ -146,14 +148,14 @@ class MujocoExecutor:
         goal = self._approach(location)
         if goal is None:
             return None
-        doors = [o for o in motions.footprints(self.env)[len(self.home.furniture):]]
+        doors = [o for o in base.footprints(self.env)[len(self.home.furniture):]]
         if not doors:
             return goal
 
         def room(pose) -> float:  # from the shoulder to the nearest open door
-            x, y, _ = motions.base_point(pose, motions.SHOULDER[0], 0.0, 0.0)
+            x, y, _ = kinematics.base_point(pose, kinematics.SHOULDER[0], 0.0, 0.0)
             return min(o.distance(x, y) for o in doors)
-        poses = [goal] + [motions.base_point(goal, 0.0, off, 0.0)[:2] + (goal[2],)
+        poses = [goal] + [kinematics.base_point(goal, 0.0, off, 0.0)[:2] + (goal[2],)
                           for off in (0.08, -0.08, 0.16, -0.16)]
         roomy = [p for p in poses if room(p) >= WORK_ROOM]
         return roomy[0] if roomy else max(poses, key=room)
@@ -167,8 +169,8 @@ class MujocoExecutor:
         x, y, yaw = self.env.base_pose()
         if math.hypot(x - goal[0], y - goal[1]) < 0.03 and abs(math.remainder(yaw - goal[2], 2 * math.pi)) < 0.05:
             return True
-        motions.tuck(self.env)
-        return motions.drive_to(self.env, goal)
+        arm.tuck(self.env)
+        return base.drive_to(self.env, goal)
 
     def _fail(self, outcome: Outcome, note: str) -> Outcome:
         self._note = note
@@ -193,8 +195,8 @@ class MujocoExecutor:
         goal = self._approach(target)
         if goal is None:
             return self._fail(Outcome.PRECONDITION_FAILED, f"no base pose for {target}")
-        motions.tuck(self.env)
-        if not motions.drive_to(self.env, goal):
+        arm.tuck(self.env)
+        if not base.drive_to(self.env, goal):
             return self._fail(Outcome.EXECUTION_FAILED, f"base did not reach {target}: {self.env.base_pose()}")
         return Outcome.SUCCEEDED
 
@@ -209,7 +211,7 @@ class MujocoExecutor:
     @_logged
     def pick(self, robot: str, item: str, spot: str, location: str) -> Outcome:
         env = self.env
-        if spot == TRAY_SPOT and self.carrying == item and motions.on_tray(env, item):
+        if spot == TRAY_SPOT and self.carrying == item and grasping.on_tray(env, item):
             return Outcome.SUCCEEDED  # a replanned task starts with the item already on the tray
         if not self._at(location) or self.carrying is not None or env.held is not None:
             return self._fail(Outcome.PRECONDITION_FAILED, "not at the location or hands/tray full")
@@ -218,19 +220,19 @@ class MujocoExecutor:
             return self._fail(Outcome.PRECONDITION_FAILED, f"{item} not in {spot}")
         if not self._to_work_pose(location):
             return self._fail(Outcome.EXECUTION_FAILED, f"base did not reach the work pose at {location} (at {np.round(env.base_pose(), 2)})")
-        seen = self._perceive(item) + np.array([0.0, 0.0, motions.grasp_height(self.home.object(item).kind.half_height)])
-        if not motions.grasp_at(env, item, seen):
-            motions.gripper(env, motions.robot.GRIPPER_OPEN, 0.1)
-            motions.tuck(env)
+        seen = self._perceive(item) + np.array([0.0, 0.0, grasping.grasp_height(self.home.object(item).kind.half_height)])
+        if not grasping.grasp_at(env, item, seen):
+            actuation.gripper(env, robot_model.GRIPPER_OPEN, 0.1)
+            arm.tuck(env)
             return self._fail(Outcome.EXECUTION_FAILED, "grasp missed")
         kind = self.home.object(item).kind
-        ok = motions.put_down(env, motions.tray_point(env, kind.half_height))
+        ok = grasping.put_down(env, grasping.tray_point(env, kind.half_height))
         if not ok and env.held == item:  # could not reach the tray: set it back where it was
-            motions.put_down(env, seen)
+            grasping.put_down(env, seen)
             env.release()
-        motions.tuck(env)
+        arm.tuck(env)
         env.settle(0.3)
-        if not ok or not motions.on_tray(env, item):
+        if not ok or not grasping.on_tray(env, item):
             return self._fail(Outcome.POSTCONDITION_FAILED, f"{item} not on the tray")
         self.carrying = item
         return Outcome.SUCCEEDED
@@ -254,42 +256,42 @@ class MujocoExecutor:
             # elbow, it would put the elbow (or the forearm) on the shelf board above or below.
             c, s_ = math.cos(work[2]), math.sin(work[2])
             along = (target[0] - work[0]) * c + (target[1] - work[1]) * s_
-            back = along - (INSERT_REACH + motions.robot.HAND + motions.SHOULDER[0])
+            back = along - (INSERT_REACH + robot_model.HAND + kinematics.SHOULDER[0])
             work = (work[0] + back * c, work[1] + back * s_, work[2])
         # Take the item off the tray standing back from the furniture (the elbow sticks out ahead of
         # the base while the hand is over the tray, and would hit a tall cabinet), bring it to where
         # it goes in before the spot, drive in with the arm held still, set it down, back out.
-        standoff = motions.base_point(work, -STANDOFF, 0.0, 0.0)[:2] + (work[2],)
-        motions.tuck(env)
-        if not motions.drive_to(env, standoff):
+        standoff = kinematics.base_point(work, -STANDOFF, 0.0, 0.0)[:2] + (work[2],)
+        arm.tuck(env)
+        if not base.drive_to(env, standoff):
             return self._fail(Outcome.EXECUTION_FAILED, f"base did not reach the stand-off pose at {location}")
         h = self.home.object(item).kind.half_height
         tray_pos, _ = env.object_pose(item)
-        if not motions.grasp_at(env, item, tray_pos + np.array([0.0, 0.0, motions.grasp_height(h)])):
-            motions.tuck(env)
+        if not grasping.grasp_at(env, item, tray_pos + np.array([0.0, 0.0, grasping.grasp_height(h)])):
+            arm.tuck(env)
             return self._fail(Outcome.EXECUTION_FAILED, f"could not take {item} from the tray")
         # In level and low: just above the spot's height, the shoulder at the hand's height, so the
         # forearm passes under a shelf above (held higher, it slopes up onto the shelf's front edge).
-        pre = motions.side_approach_from(work, target, 0.1, INSERT_ABOVE)
-        u, v, z = motions.to_base(work, pre)
-        torso = float(np.clip(z - motions.SHOULDER[1], *motions.robot.TORSO_RANGE))
-        ok = motions.lift_off(env) and motions.reach(env, motions.base_point(standoff, u, v, z), 0.8,
+        pre = kinematics.side_approach_from(work, target, 0.1, INSERT_ABOVE)
+        u, v, z = kinematics.to_base(work, pre)
+        torso = float(np.clip(z - kinematics.SHOULDER[1], *robot_model.TORSO_RANGE))
+        ok = grasping.lift_off(env) and arm.reach(env, kinematics.base_point(standoff, u, v, z), 0.8,
                                                      torso=torso) < 0.05
         if ok:
-            motions.drive_segment(env, work)
-            ok = motions.reach(env, target, 0.6) < motions.GRASP_TOLERANCE
+            base.drive_segment(env, work)
+            ok = arm.reach(env, target, 0.6) < grasping.GRASP_TOLERANCE
             if ok:
                 env.release()
-                motions.gripper(env, motions.robot.GRIPPER_OPEN, 0.2)
-                motions.reach(env, pre, 0.4)
-            motions.drive_segment(env, standoff)
+                actuation.gripper(env, robot_model.GRIPPER_OPEN, 0.2)
+                arm.reach(env, pre, 0.4)
+            base.drive_segment(env, standoff)
         if not ok:  # put it back on the tray so the robot still carries it
             if env.held == item:
-                motions.put_down(env, motions.tray_point(env, h))
-            motions.tuck(env)
+                grasping.put_down(env, grasping.tray_point(env, h))
+            arm.tuck(env)
             return self._fail(Outcome.EXECUTION_FAILED, f"cannot reach {spot}")
         self.carrying = None
-        motions.tuck(env)
+        arm.tuck(env)
         env.settle(0.8)
         if not checks.resting_in(env, item, region):
             pos, _ = env.object_pose(item)
@@ -299,17 +301,17 @@ class MujocoExecutor:
     def _grip_from_outside(self, geo):
         """Drive to the door's outer stance (outside its swing) and grip the handle: the grip, or the
         failure outcome (open, close and regrasp_handle all start this way)."""
-        motions.tuck(self.env)
-        if not motions.drive_to(self.env, geo.outside):
+        arm.tuck(self.env)
+        if not base.drive_to(self.env, geo.outside):
             return self._fail(Outcome.EXECUTION_FAILED, "cannot reach the door stance")
-        grip = motions.grip_handle(self.env, geo)
+        grip = doors.grip_handle(self.env, geo)
         if grip is None:
-            motions.tuck(self.env)
+            arm.tuck(self.env)
             return self._fail(Outcome.EXECUTION_FAILED, "handle out of reach")
         return grip
 
     def _door(self, door_id: str):
-        return motions.door_geometry(self.env, door_id)
+        return doors.door_geometry(self.env, door_id)
 
     @_logged
     def open(self, robot: str, door: str, location: str) -> Outcome:
@@ -328,17 +330,17 @@ class MujocoExecutor:
         if stuck:
             env.model.dof_frictionloss[dof] = STUCK_FRICTION
         try:
-            angle = motions.sweep_door(env, geo, grip, motions.DOOR_OPEN)
+            angle = doors.sweep_door(env, geo, grip, doors.DOOR_OPEN)
         finally:
             env.model.dof_frictionloss[dof] = friction
         if angle < OPENED:
-            motions.let_go(env, grip)
+            doors.let_go(env, grip)
             env.settle(0.5)
-            motions.tuck(env)
+            arm.tuck(env)
             return self._fail(Outcome.EXECUTION_FAILED, f"door did not open (angle {math.degrees(angle):.0f} deg)")
         # The hinge's hold-open friction keeps the door where the hand leaves it.
-        motions.let_go(env, grip)
-        motions.tuck(env)
+        doors.let_go(env, grip)
+        arm.tuck(env)
         env.settle(0.5)
         angle = env.door_angle(door)
         if angle < OPENED:
@@ -352,7 +354,7 @@ class MujocoExecutor:
         grip = self._grip_from_outside(self._door(door))
         if isinstance(grip, Outcome):
             return grip
-        motions.let_go(env, grip)
+        doors.let_go(env, grip)
         return Outcome.SUCCEEDED
 
     @_logged
@@ -364,17 +366,17 @@ class MujocoExecutor:
         if env.door_angle(door) > checks.DOOR_SHUT:
             # From the outer stance: a wide-open door's handle faces away, so the hand pinches its free
             # edge instead; a door open a little is pulled shut by its handle.
-            motions.tuck(env)
-            if not motions.drive_to(env, geo.outside):
+            arm.tuck(env)
+            if not base.drive_to(env, geo.outside):
                 return self._fail(Outcome.EXECUTION_FAILED, "cannot reach the door stance")
             by_edge = env.door_angle(door) > EDGE_GRIP
-            grip = motions.grip_edge(env, geo) if by_edge else motions.grip_handle(env, geo)
+            grip = doors.grip_edge(env, geo) if by_edge else doors.grip_handle(env, geo)
             if grip is None:
-                motions.tuck(env)
+                arm.tuck(env)
                 return self._fail(Outcome.EXECUTION_FAILED, f"{'door edge' if by_edge else 'handle'} out of reach")
-            motions.sweep_door(env, geo, grip, 0.0, by_edge=by_edge)
-            motions.let_go(env, grip)
-            motions.tuck(env)
+            doors.sweep_door(env, geo, grip, 0.0, by_edge=by_edge)
+            doors.let_go(env, grip)
+            arm.tuck(env)
             env.settle(0.5)
         if not checks.door_shut(env, door):
             return self._fail(Outcome.POSTCONDITION_FAILED,

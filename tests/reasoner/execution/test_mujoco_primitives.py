@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from mcap_ros2.reader import read_ros2_messages
 
-from reasoner.execution import checks, motions
+from reasoner.execution import checks
+from reasoner.execution.motions import grasping, kinematics
 from reasoner.execution.action_log import ActionLog
 from reasoner.execution.mujoco_executor import MujocoExecutor
 from reasoner.execution.statemachine import Outcome
@@ -37,7 +38,7 @@ def test_region_checks_read_the_physics_state(env) -> None:
 
 def test_level_ik_matches_mujoco_kinematics(env) -> None:
     base, target = (1.2, 4.8, 1.0), (1.35, 5.4, 0.585)
-    q = motions.solve_level(base, target)
+    q = kinematics.solve_level(base, target)
     assert q is not None
     env.set_base_pose(*base)
     env.set_torso(q[0])
@@ -55,7 +56,7 @@ def test_drive_and_grasp_under_physics(env, tmp_path) -> None:
     x, y, _ = env.base_pose()
     assert abs(x - 6.0) < 0.05 and abs(y - 1.45) < 0.05
     seen, _ = env.object_pose("bottle_1")
-    assert motions.grasp_at(env, "bottle_1", seen)
+    assert grasping.grasp_at(env, "bottle_1", seen)
     assert env.held == "bottle_1"
     log.close()
     msgs = [json.loads(m.ros_msg.data) for m in read_ros2_messages(str(tmp_path / "actions.mcap"), topics=["/tidy/actions"])]

@@ -1,0 +1,163 @@
+"""The base: obstacle footprints, collision-free routes and driving under physics."""
+from __future__ import annotations
+
+import heapq
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from reasoner.execution.motions.actuation import actuator, ramp, seconds, step
+from reasoner.execution.motions.kinematics import Pose
+from sim import robot
+from sim.env import HomeEnv
+
+if TYPE_CHECKING:
+    from reasoner.execution.motions.doors import HandleGrip
+
+#: Base speed (m/s) and turn rate (rad/s) that set how long a drive segment takes.
+BASE_SPEED = 0.6
+BASE_TURN = 1.2
+#: Peak acceleration (m/s^2) of the base, also at the tray's distance from the centre when turning: a
+#: bottle standing on the tray tips over at g * radius / half height, about 2.7 m/s^2.
+BASE_ACCEL = 1.0
+#: Clearance kept between the base and furniture when planning a route (m).
+CLEARANCE = 0.06
+
+
+@dataclass(frozen=True)
+class Footprint:
+    """An obstacle's footprint on the floor: an oriented rectangle (furniture) or a segment (a door)."""
+
+    center: tuple[float, float]
+    yaw: float
+    half: tuple[float, float]
+
+    def distance(self, x: float, y: float) -> float:
+        dx, dy = x - self.center[0], y - self.center[1]
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        u, v = abs(c * dx + s * dy) - self.half[0], abs(-s * dx + c * dy) - self.half[1]
+        return math.hypot(max(u, 0.0), max(v, 0.0)) + min(max(u, v), 0.0)
+
+
+def footprints(env: HomeEnv) -> list[Footprint]:
+    """Furniture footprints and open door panels where they are now (doors move, so ask each time)."""
+    out = [Footprint((f.pose[0], f.pose[1]), f.pose[2], (f.size[0] / 2, f.size[1] / 2)) for f in env.home.furniture]
+    for f in env.home.furniture:
+        d = f.door
+        if d is None:
+            continue
+        angle = env.door_angle(d.id)
+        if angle < 0.02:
+            continue
+        # The free edge points along -x of the furniture frame when shut (hinge on the right).
+        a = f.pose[2] + math.pi + angle
+        w = f.size[0]
+        cx, cy = d.hinge_pos[0] + math.cos(a) * w / 2, d.hinge_pos[1] + math.sin(a) * w / 2
+        out.append(Footprint((cx, cy), a, (w / 2, d.thickness / 2)))
+    return out
+
+
+def _free(env: HomeEnv, obstacles: list[Footprint], x: float, y: float, margin: float) -> bool:
+    W, D = env.home.room_size
+    r = robot.BASE_RADIUS + margin
+    if not (r <= x <= W - r and r <= y <= D - r):
+        return False
+    return all(o.distance(x, y) > r for o in obstacles)
+
+
+def _segment_free(env: HomeEnv, obstacles: list[Footprint], a, b, margin: float) -> bool:
+    n = max(2, int(math.dist(a, b) / 0.05))
+    return all(_free(env, obstacles, a[0] + (b[0] - a[0]) * i / n, a[1] + (b[1] - a[1]) * i / n, margin)
+               for i in range(n + 1))
+
+
+def route(env: HomeEnv, goal: tuple[float, float], grid: float = 0.2) -> list[tuple[float, float]] | None:
+    """A collision-free polyline for the base from where it is to ``goal`` (grid search, then shortcuts).
+
+    Start and goal may lie close to furniture (approach poses do); the clearance applies between them.
+    """
+    obstacles = footprints(env)
+    x0, y0, _ = env.base_pose()
+    start = (x0, y0)
+    if _segment_free(env, obstacles, start, goal, 0.0):
+        return [start, goal]
+    W, D = env.home.room_size
+    nx, ny = int(W / grid), int(D / grid)
+    cells = {(i, j): ((i + 0.5) * grid, (j + 0.5) * grid) for i in range(nx) for j in range(ny)}
+    free = {k for k, p in cells.items() if _free(env, obstacles, p[0], p[1], CLEARANCE)}
+
+    def links(p):  # free cells that the point sees within two cells
+        return [k for k in free if math.dist(cells[k], p) < 2.5 * grid and _segment_free(env, obstacles, p, cells[k], 0.0)]
+
+    starts, goals = links(start), set(links(goal))
+    if not starts or not goals:
+        return None
+    dist = {k: math.dist(start, cells[k]) for k in starts}
+    prev: dict = {}
+    heap = [(d, k) for k, d in dist.items()]
+    heapq.heapify(heap)
+    end = None
+    while heap:
+        d, k = heapq.heappop(heap)
+        if d > dist.get(k, math.inf):
+            continue
+        if k in goals:
+            end = k
+            break
+        for di in (-1, 0, 1):
+            for dj in (-1, 0, 1):
+                nk = (k[0] + di, k[1] + dj)
+                if nk == k or nk not in free:
+                    continue
+                nd = d + grid * math.hypot(di, dj)
+                if nd < dist.get(nk, math.inf):
+                    dist[nk], prev[nk] = nd, k
+                    heapq.heappush(heap, (nd, nk))
+    if end is None:
+        return None
+    path = [goal, cells[end]]
+    while end in prev:
+        end = prev[end]
+        path.append(cells[end])
+    path.append(start)
+    path.reverse()
+    # Shortcut: keep a point only when the straight line past it is blocked.
+    out = [path[0]]
+    i = 0
+    while i < len(path) - 1:
+        j = len(path) - 1
+        while j > i + 1 and not _segment_free(env, obstacles, path[i], path[j], 0.0):
+            j -= 1
+        out.append(path[j])
+        i = j
+    return out
+
+
+def drive_segment(env: HomeEnv, goal: Pose, grip: HandleGrip | None = None,
+                  duration: float | None = None) -> None:
+    """Drive the base actuators to ``goal`` along a straight line (smoothstep), stepping physics."""
+    acts = [actuator(env, j) for j in robot.BASE_JOINTS]
+    start = np.array(env.base_pose())
+    g = np.array([goal[0], goal[1], start[2] + math.remainder(goal[2] - start[2], 2 * math.pi)])
+    if duration is None:
+        dist, turn = float(np.linalg.norm(g[:2] - start[:2])), abs(g[2] - start[2])
+        # A smoothstep over T peaks at 6 d / T^2: keep that under BASE_ACCEL.
+        duration = max(0.5, dist / BASE_SPEED, turn / BASE_TURN, math.sqrt(6 * dist / BASE_ACCEL),
+                       math.sqrt(6 * turn * robot.TRAY_SPOT[0] / BASE_ACCEL))
+    ramp(env, acts, start, g, seconds(env, duration), 40, grip)
+    step(env, seconds(env, 0.3), grip)
+
+
+def drive_to(env: HomeEnv, goal: Pose, tolerance: float = 0.05) -> bool:
+    """Drive along a collision-free route to a base pose; True when the base got there."""
+    path = route(env, (goal[0], goal[1]))
+    if path is None:
+        return False
+    for k, p in enumerate(path[1:], start=1):
+        yaw = goal[2] if k == len(path) - 1 else env.base_pose()[2]
+        drive_segment(env, (p[0], p[1], yaw))
+    x, y, yaw = env.base_pose()
+    return math.hypot(x - goal[0], y - goal[1]) < tolerance and abs(math.remainder(yaw - goal[2], 2 * math.pi)) < 0.1
+

@@ -1,0 +1,92 @@
+"""Where the hand can be: the closed-form level-hand IK of torso + arm and base-frame conversions
+(pure geometry, no physics)."""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from sim import robot
+
+Pose = tuple[float, float, float]
+
+SHOULDER = (robot.BASE_TO_TORSO[0] + robot.TORSO_TO_SHOULDER[0], robot.BASE_TO_TORSO[2] + robot.TORSO_TO_SHOULDER[2])
+_LIMITS = {"shoulder_pan_joint": (-1.8, 1.8), "shoulder_lift_joint": (-1.5, 1.7), "elbow_flex_joint": (-3.0, 3.0),
+           "wrist_flex_joint": robot.WRIST_FLEX_RANGE}
+
+
+def solve_level(base: Pose, target: Sequence[float], near: Sequence[float] | None = None,
+                torso: float | None = None, elbow: str | None = None) -> tuple[float, ...] | None:
+    """Torso + arm joints that put the grasp site at ``target`` with the hand level (fingers horizontal).
+
+    Why not ``sim.reach.solve_reach``: it solves position only, so a held bottle would tilt and fall
+    over when set down. With the wrist flexed against the shoulder and elbow (and no roll) the hand
+    stays level, which leaves a planar two-link problem with a closed form. Of the solutions (torso
+    height, elbow high or low) the one nearest ``near`` (torso + arm joints) wins, so a path does not
+    jump between branches; without ``near``, a comfortable mid-range reach with the elbow high.
+    ``torso`` fixes the torso height instead of searching it; ``elbow="low"`` (or ``"high"``) takes
+    that branch wherever it exists (reaching into a shelf, an elbow held high brings the forearm down
+    onto the shelf above).
+    """
+    x, y, yaw = base
+    sx, sy = x + math.cos(yaw) * SHOULDER[0], y + math.sin(yaw) * SHOULDER[0]
+    heading = math.atan2(target[1] - sy, target[0] - sx)
+    pan = math.remainder(heading - yaw, 2 * math.pi)
+    if not _LIMITS["shoulder_pan_joint"][0] <= pan <= _LIMITS["shoulder_pan_joint"][1]:
+        return None
+    rho = math.hypot(target[0] - sx, target[1] - sy) - robot.HAND
+    l1, l2 = robot.UPPER_ARM, robot.FOREARM
+    best, best_score = None, math.inf
+    heights = np.linspace(robot.TORSO_RANGE[0], robot.TORSO_RANGE[1], 21) if torso is None else [torso]
+    for torso in heights:
+        h = target[2] - (SHOULDER[1] + torso)
+        d = math.hypot(rho, h)
+        if not 0.12 < d < (l1 + l2) * 0.985:
+            continue
+        cb = (d * d - l1 * l1 - l2 * l2) / (2 * l1 * l2)
+        gamma = math.atan2(-h, rho)  # angles positive downwards, as the joints are
+        # Elbow high (forearm bending down) first; elbow low only where that is out of the joint limits.
+        branches = ((0.0, math.acos(max(-1.0, min(1.0, cb)))), (0.3, -math.acos(max(-1.0, min(1.0, cb)))))
+        if elbow is not None:
+            branches = tuple((0.0 if (b > 0) == (elbow == "high") else 10.0, b) for _, b in branches)
+        for penalty, beta in branches:
+            alpha = gamma - math.atan2(l2 * math.sin(beta), l1 + l2 * math.cos(beta))
+            wrist = -(alpha + beta)
+            q = {"shoulder_lift_joint": alpha, "elbow_flex_joint": beta, "wrist_flex_joint": wrist}
+            if any(not lo <= q[n] <= hi for n, (lo, hi) in _LIMITS.items() if n in q):
+                continue
+            cand = (float(torso), pan, alpha, beta, wrist, 0.0)
+            score = abs(d - 0.6) + penalty if near is None else float(np.linalg.norm(np.subtract(cand, near)))
+            if elbow is not None:
+                score += penalty
+            if score < best_score:
+                best, best_score = cand, score
+    return best
+
+
+# Tucked (elbow folded below the shoulder) and working (elbow high, hand level) poses lie on two sides
+
+
+def base_point(pose: Pose, u: float, v: float, z: float) -> tuple[float, float, float]:
+    x, y, yaw = pose
+    c, s = math.cos(yaw), math.sin(yaw)
+    return (x + c * u - s * v, y + s * u + c * v, z)
+
+
+
+def to_base(pose: Pose, point: Sequence[float]) -> tuple[float, float, float]:
+    """A map point in the base frame of ``pose`` (u forward, v left, z up)."""
+    x, y, yaw = pose
+    c, s = math.cos(yaw), math.sin(yaw)
+    dx, dy = point[0] - x, point[1] - y
+    return (c * dx + s * dy, -s * dx + c * dy, float(point[2]))
+
+
+def side_approach_from(pose: Pose, target: Sequence[float], back: float, up: float) -> tuple[float, float, float]:
+    """``_side_approach`` for the base at ``pose``."""
+    x, y, yaw = pose
+    sx, sy = x + math.cos(yaw) * SHOULDER[0], y + math.sin(yaw) * SHOULDER[0]
+    dx, dy = target[0] - sx, target[1] - sy
+    n = math.hypot(dx, dy) or 1.0
+    return (target[0] - back * dx / n, target[1] - back * dy / n, target[2] + up)

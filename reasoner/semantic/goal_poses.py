@@ -38,6 +38,8 @@ from reasoner.semantic.free_space import (DEFAULT_GEOMETRY, Geometry, Obstacle, 
 
 #: Sightings of one class closer than this (m) on one patrol are one object (seen from several stops).
 SAME_OBJECT = 0.15
+#: Earlier patrols whose objects still count as standing where they were (see ``patrol_objects``).
+HISTORY = 2
 #: An object counts as standing on a surface when its centre is within this height (m) above it.
 ON_SURFACE = 0.45
 #: The spread of a cluster (the radius a goal pose may move from its mean): this many standard deviations
@@ -136,8 +138,8 @@ def region_of(node: str | None, surfaces: Mapping[str, Surface], parent: Mapping
     return None
 
 
-def patrol_objects(store: Store, episode: str | None = None) -> tuple[list[SeenObject], str | None]:
-    """The latest patrol's (or ``episode``'s) detections merged into objects, and the patrol's IRI."""
+def _patrol_detections(store: Store, episode: str | None) -> tuple[list[SeenObject], str | None]:
+    """One patrol's detections (the latest when ``episode`` is None) merged into objects, and its IRI."""
     from kb import memory
 
     rows = memory.ask(store, "latest_patrol_detections",
@@ -154,6 +156,28 @@ def patrol_objects(store: Store, episode: str | None = None) -> tuple[list[SeenO
     seen = [SeenObject(str(g[0]["class"]), tuple(np.mean([m["p"] for m in g], axis=0).tolist()),  # type: ignore[arg-type]
                        tuple(str(m["detection"]) for m in g)) for g in groups]
     patrol = str(rows[0]["episode"]) if rows and rows[0].get("episode") else episode
+    return seen, patrol
+
+
+def patrol_objects(store: Store, episode: str | None = None, history: int = HISTORY
+                   ) -> tuple[list[SeenObject], str | None]:
+    """What stands where: the latest patrol's (or ``episode``'s) objects, and those of the ``history``
+    patrols before it that the latest saw nothing of their class near (an object hidden behind another on
+    one patrol is still there; one that was moved away leaves a ghost, which only costs free space). The
+    patrol's IRI comes second."""
+    from reasoner.placement.patrols import patrols
+
+    seen, patrol = _patrol_detections(store, episode)
+    if history <= 0 or patrol is None:
+        return seen, patrol
+    episodes = [p.episode for p in patrols(store)]
+    if patrol not in episodes:
+        return seen, patrol
+    i = episodes.index(patrol)
+    for earlier in reversed(episodes[max(0, i - history):i]):
+        for o in _patrol_detections(store, earlier)[0]:
+            if not any(s.cls == o.cls and math.dist(s.position, o.position) < SAME_OBJECT for s in seen):
+                seen.append(o)
     return seen, patrol
 
 

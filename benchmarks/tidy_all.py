@@ -1,0 +1,311 @@
+"""Tidy the whole home: every portable class left out in turn, through the full KB path (a benchmark).
+
+For each of the home's object classes, its first instance (``cup_1``, ``book_1``, ...) is left before the last
+patrol on a surface its class is never kept on (by the household's habits, which only this evaluation
+reads), then: ingest, learn placements, find the misplaced objects, resolve, plan from the KB, execute
+the state machine in MuJoCo physics and check the result in the physics state. The first 40 days are
+simulated and ingested once (they do not depend on what is left out on the last day); each case records
+its own 41 days and ingests its own last day into a copy of that store.
+
+Then multi-object episodes (five objects of different shapes at once) and failure-injection episodes
+(missed grasps, stuck doors, a target found full) over the classes' own KB-built plans.
+
+    .venv/bin/python benchmarks/tidy_all.py [--days 41] [--seed 0] [--classes cup book ...]
+        [--failure-episodes 100] [--multi 2] [--json out.json] [--markdown out.md] [--work DIR]
+
+A row per class: flagged (and p), planned, the goal region and its rank among the class's learned places
+(1 = most probable), executed, the physical checks, and the reason when not tidied. Totals; the goal is
+at least 27 of 29 classes tidied, in at least 90 % of them into one of the class's two most probable
+places, and at least 95 % success under injected failures.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import random
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import yaml  # noqa: E402
+
+from sim.world import SCENES, load_home  # noqa: E402
+
+#: Surfaces an object is left on, tried in this order (from an offset per class) until one is not among
+#: the class's habits: open surfaces a person leaves things on.
+SURFACES = ("sofa_seat", "coffee_table_top", "desk_top", "dining_table_top", "counter_top", "tv_stand_top",
+            "entrance_shelf_top", "bookshelf_level_2")
+#: The multi-object episodes: five objects of different shapes each.
+MULTI = ([("cup_1", "sofa_seat"), ("book_1", "dining_table_top"), ("remote_1", "counter_top"),
+          ("banana_1", "desk_top"), ("bowl_1", "coffee_table_top")],
+         [("wine_glass_1", "desk_top"), ("scissors_1", "sofa_seat"), ("apple_1", "coffee_table_top"),
+          ("mouse_1", "dining_table_top"), ("teddy_bear_1", "counter_top")],
+         [("bottle_1", "coffee_table_top"), ("knife_1", "sofa_seat"), ("donut_1", "desk_top"),
+          ("clock_1", "dining_table_top"), ("sports_ball_1", "counter_top")])
+GOAL_CLASSES, GOAL_TOP2, GOAL_RECOVERY = 27, 0.9, 0.95
+
+
+def habit_regions() -> dict[str, set[str]]:
+    """COCO label -> every region any rule of its habits puts it in."""
+    habits = yaml.safe_load((SCENES / "habits.yaml").read_text())["classes"]
+    return {cls: {r for rule in rules for r in rule["regions"]} for cls, rules in habits.items()}
+
+
+def cases(classes: list[str] | None = None) -> list[tuple[str, str, str]]:
+    """(kind, object id, surface) per class: its first instance on a surface its class is never kept on."""
+    home = load_home()
+    kept = habit_regions()
+    out = []
+    for i, kind in enumerate(sorted({o.kind.name for o in home.objects})):
+        if classes and kind not in classes:
+            continue
+        obj = next(o for o in home.objects if o.kind.name == kind)
+        usual = kept.get(obj.kind.coco, set())
+        surface = next(SURFACES[(i + k) % len(SURFACES)] for k in range(len(SURFACES))
+                       if SURFACES[(i + k) % len(SURFACES)] not in usual)
+        out.append((kind, obj.id, surface))
+    return out
+
+
+def base_store(work: Path, days: int, seed: int) -> Path:
+    """The store of the first ``days - 1`` days, with the ontology and the semantic map."""
+    from kb.bootstrap import ensure_ontology
+    from kb.ingest import ingest
+    from kb.store import open_store
+    from reasoner.semantic_map import export_semantic_map
+    from sim.record import record_days
+
+    path = work / "base-store"
+    summary = record_days(work / "base-logs", days=days, seed=seed, mode="fast")
+    store = open_store(str(path))
+    try:
+        ensure_ontology(store)
+        for f in summary.files[:-1]:
+            ingest(store, f)
+        export_semantic_map(store)
+    finally:
+        store.close()
+    return path
+
+
+def _place_ranks(store, cls_iri: str) -> list[str]:
+    """The class's learned places as region ids, most probable first (a region once)."""
+    from reasoner.placement.places import stored_places
+
+    model = stored_places(store, cls_iri).get(cls_iri)
+    ranked: list[str] = []
+    for p in model.places if model else ():
+        rid = _region_id(p.region)
+        if rid and rid not in ranked:
+            ranked.append(rid)
+    return ranked
+
+
+def _region_id(iri: str | None) -> str | None:
+    if not iri:
+        return None
+    tail = iri.rsplit("/", 1)[-1]
+    if "/spot/" in iri:
+        return tail.rsplit("-", 1)[0]
+    return tail if "/region/" in iri else None
+
+
+def tidy_case(work: Path, base: Path, misplacements: list[tuple[str, str]], days: int, seed: int, *,
+              execute: bool = True, **executor_options) -> dict:
+    """One case through the whole KB path; a result row per object left out."""
+    from kb.ingest import ingest
+    from kb.store import open_store
+    from reasoner.demo import execute as run_in_physics
+    from reasoner.demo import plan_tidy
+    from reasoner.placement.facts import learn_placements
+    from reasoner.placement.misplaced import misplaced
+    from reasoner.task_builder import name_items
+    from sim.record import record_days
+
+    name = "+".join(o for o, _ in misplacements)
+    case = work / name
+    t0 = time.perf_counter()
+    summary = record_days(case / "logs", days=days, seed=seed, mode="fast", final_misplacements=misplacements)
+    truth = json.loads(Path(summary.truth).read_text())
+    shutil.copytree(base, case / "store")
+    store = open_store(str(case / "store"))
+    rows = {o: {"object": o, "surface": s, "flagged": False, "p": None, "planned": False, "goal": None,
+                "rank": None, "executed": False, "checks": "", "reason": ""} for o, s in misplacements}
+    result: dict = {"rows": rows, "seconds": 0.0, "plan": None}
+    try:
+        ingest(store, summary.files[-1])
+        learn_placements(store, seed=seed)
+        found = misplaced(store)
+        names = name_items(found, truth)
+        for n, m in zip(names, found):
+            if n in rows:
+                rows[n]["flagged"], rows[n]["p"] = True, round(m.probability, 4)
+                rows[n]["cls"] = m.cls
+        wanted = [o for o in rows if rows[o]["flagged"]]
+        for o in rows:
+            if not rows[o]["flagged"]:
+                rows[o]["reason"] = "not flagged as misplaced"
+        if not wanted:
+            return result
+        try:
+            run = plan_tidy(store, case / "plan", objects=wanted, truth=truth, name=name.replace("+", "-"))
+        except Exception as err:  # noqa: BLE001 - a benchmark row, not a crash
+            for o in wanted:
+                rows[o]["reason"] = f"task: {err}"
+            return result
+        planned_at = {a.args[1]: a.args[2] for a in run.output.result.actions if a.name == "place"}
+        skipped = " ".join(run.built.skipped)
+        for o in wanted:
+            rows[o]["planned"] = o in planned_at
+            if not run.solved:
+                rows[o]["reason"] = f"no plan: {run.output.result.explanation or run.output.result.status.value}"
+            elif o not in planned_at:
+                rows[o]["reason"] = f"not in the plan {skipped}".strip()
+            else:
+                rows[o]["goal"] = planned_at[o]
+                ranks = _place_ranks(store, rows[o]["cls"])
+                rows[o]["rank"] = ranks.index(planned_at[o]) + 1 if planned_at[o] in ranks else None
+        result["plan"] = run
+        result["truth"] = truth
+        if run.solved and execute:
+            ex = run_in_physics(run, truth, case / "plan", **executor_options)
+            result["execution"] = ex
+            for o in wanted:
+                if not rows[o]["planned"]:
+                    continue
+                mine = {k: v for k, v in ex.checks.items() if k.startswith(o + " ")}
+                rows[o]["executed"] = True
+                rows[o]["checks"] = "ok" if mine and all(mine.values()) else ", ".join(k for k, v in mine.items() if not v)
+                rows[o]["tidied"] = bool(mine) and all(mine.values()) and ex.succeeded
+                if not rows[o]["tidied"]:
+                    rows[o]["reason"] = ex.reason or rows[o]["checks"] or ex.terminal
+        return result
+    finally:
+        store.close()
+        result["seconds"] = round(time.perf_counter() - t0, 1)
+
+
+def failure_episodes(plans: list[tuple[str, object, dict, Path]], episodes: int, seed: int) -> dict:
+    """Execute the classes' KB-built plans again with failures injected: missed grasps and stuck doors
+    (rate 0.3 each, seeded), and on every fourth episode the goal region found full."""
+    from reasoner.demo import execute as run_in_physics
+
+    rng = random.Random(seed)
+    results = []
+    for i in range(episodes):
+        name, run, truth, out = plans[i % len(plans)]
+        goal = next((a.args[2] for a in run.output.result.actions if a.name == "place"), None)  # type: ignore[attr-defined]
+        occupy = [goal] if goal and i % 4 == 3 else []
+        ex = run_in_physics(run, truth, out / f"failure{i:03d}", occupy=occupy, grasp_failure_rate=0.3,
+                            door_stuck_rate=0.3, seed=rng.randrange(1 << 30))
+        results.append({"episode": i, "case": name, "succeeded": ex.succeeded, "injected": ex.injected
+                        + (["target full"] if occupy else []), "reason": "" if ex.succeeded else ex.reason})
+    ok = sum(r["succeeded"] for r in results)
+    return {"episodes": episodes, "succeeded": ok, "rate": ok / episodes if episodes else 0.0,
+            "injected": sum(len(r["injected"]) for r in results), "failures": [r for r in results if not r["succeeded"]],
+            "classes": len({r["case"] for r in results})}
+
+
+def run(days: int = 41, seed: int = 0, classes: list[str] | None = None, failure_count: int = 100,
+        multi: int = len(MULTI), work: Path | None = None, progress=print) -> dict:
+    own = work is None
+    work = Path(tempfile.mkdtemp(prefix="tidy-all-")) if work is None else work
+    work.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    try:
+        base = base_store(work, days, seed)
+        rows, plans = [], []
+        for kind, obj, surface in cases(classes):
+            r = tidy_case(work, base, [(obj, surface)], days, seed)
+            row = {"class": kind, **r["rows"][obj], "seconds": r["seconds"]}
+            rows.append(row)
+            if r["plan"] is not None and r["plan"].solved:
+                plans.append((obj, r["plan"], r["truth"], work / obj / "plan"))
+            progress(f"{kind:15s} {row['surface']:20s} tidied={row.get('tidied', False)} goal={row['goal']} "
+                     f"rank={row['rank']} {row['reason']} ({row['seconds']} s)")
+        multi_rows = []
+        for episode in MULTI[:multi]:
+            r = tidy_case(work, base, list(episode), days, seed)
+            ok = [o for o, row in r["rows"].items() if row.get("tidied")]
+            multi_rows.append({"objects": [o for o, _ in episode], "tidied": ok, "seconds": r["seconds"],
+                               "reasons": {o: row["reason"] for o, row in r["rows"].items() if row["reason"]}})
+            progress(f"multi {'+'.join(o for o, _ in episode)}: {len(ok)}/{len(episode)} tidied ({r['seconds']} s)")
+        failures = failure_episodes(plans, failure_count, seed) if plans and failure_count else None
+        if failures:
+            progress(f"failure injection: {failures['succeeded']}/{failures['episodes']}")
+        return {"rows": rows, "multi": multi_rows, "failures": failures, "seconds": round(time.perf_counter() - t0, 1),
+                "days": days, "seed": seed}
+    finally:
+        if own:
+            shutil.rmtree(work, ignore_errors=True)
+
+
+def totals(result: dict) -> dict:
+    rows = result["rows"]
+    tidied = [r for r in rows if r.get("tidied")]
+    top2 = [r for r in tidied if r["rank"] is not None and r["rank"] <= 2]
+    return {"classes": len(rows), "flagged": sum(r["flagged"] for r in rows), "planned": sum(r["planned"] for r in rows),
+            "tidied": len(tidied), "top2": len(top2), "top2_share": len(top2) / len(tidied) if tidied else 0.0}
+
+
+def markdown(result: dict) -> str:
+    t = totals(result)
+    lines = [f"### Tidy the whole home ({result['days']} days, seed {result['seed']}, {result['seconds']} s)", "",
+             "| class | object | left on | flagged (p) | planned | goal region | rank | executed | checks | tidied | reason |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in result["rows"]:
+        flagged = f"yes ({r['p']:.3f})" if r["flagged"] else "no"
+        lines.append(f"| {r['class']} | {r['object']} | {r['surface']} | {flagged} | {'yes' if r['planned'] else 'no'} | "
+                     f"{r['goal'] or ''} | {r['rank'] or ''} | {'yes' if r['executed'] else 'no'} | {r['checks']} | "
+                     f"{'yes' if r.get('tidied') else 'no'} | {r['reason'].replace('|', '/')[:160]} |")
+    lines += ["", f"Totals: {t['tidied']} of {t['classes']} classes tidied end to end (goal {GOAL_CLASSES}); "
+              f"flagged {t['flagged']}, planned {t['planned']}; goal region among the class's two most probable "
+              f"places in {t['top2']} of {t['tidied']} ({100 * t['top2_share']:.0f} %, goal {100 * GOAL_TOP2:.0f} %)."]
+    if result["multi"]:
+        lines += ["", "| multi-object episode | tidied | seconds | reasons |", "| --- | --- | --- | --- |"]
+        for m in result["multi"]:
+            lines.append(f"| {', '.join(m['objects'])} | {len(m['tidied'])}/{len(m['objects'])} | {m['seconds']} | "
+                         f"{'; '.join(f'{k}: {v}' for k, v in m['reasons'].items())[:200]} |")
+    f = result["failures"]
+    if f:
+        lines += ["", f"Failure injection (missed grasps and stuck doors at 0.3 each, every fourth episode the goal "
+                  f"region full): {f['succeeded']}/{f['episodes']} tidied ({100 * f['rate']:.1f} %, goal "
+                  f"{100 * GOAL_RECOVERY:.0f} %) over {f['classes']} classes, {f['injected']} failures injected."]
+        for fail in f["failures"][:10]:
+            lines.append(f"- episode {fail['episode']} ({fail['case']}, injected {', '.join(fail['injected']) or 'none'}): "
+                         f"{fail['reason'][:160]}")
+    return "\n".join(lines) + "\n"
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--days", type=int, default=41)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--classes", nargs="*", help="kind names (e.g. cup wine_glass); default all")
+    parser.add_argument("--failure-episodes", type=int, default=100)
+    parser.add_argument("--multi", type=int, default=len(MULTI), help="multi-object episodes (at most 3)")
+    parser.add_argument("--work", type=Path, help="keep the logs, stores and plans here")
+    parser.add_argument("--json", type=Path, help="write the result as JSON")
+    parser.add_argument("--markdown", type=Path, help="write the table as Markdown")
+    args = parser.parse_args()
+    result = run(args.days, args.seed, args.classes, args.failure_episodes, args.multi, args.work,
+                 progress=lambda line: print(line, file=sys.stderr, flush=True))
+    text = markdown(result)
+    print(text)
+    if args.markdown:
+        args.markdown.write_text(text)
+    if args.json:
+        args.json.write_text(json.dumps(result, indent=1, default=str))
+    t = totals(result)
+    f = result["failures"]
+    ok = t["tidied"] >= min(GOAL_CLASSES, t["classes"]) and t["top2_share"] >= GOAL_TOP2 and (
+        f is None or f["rate"] >= GOAL_RECOVERY)
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -15,6 +15,8 @@ PLACEMENT = NamedNode(GRAPH_BASE + "placement")
 COMMONSENSE = NamedNode(GRAPH_BASE + "commonsense")
 # Free space and goal poses of the latest tidy task (reasoner.semantic.goal_poses), replaced per task.
 FREE_SPACE = NamedNode(GRAPH_BASE + "free-space")
+# What the robot can carry (reasoner.planning.capability), derived from the ontology's class geometry.
+CAPABILITY = NamedNode(GRAPH_BASE + "capability")
 EPISODIC_PREFIX = GRAPH_BASE + "episodic/"
 # `tidykb load data.ttl` with no --graph: the triples go to a graph named after the file.
 FILE_PREFIX = GRAPH_BASE + "file/"
@@ -31,6 +33,7 @@ ALIASES: dict[str, NamedNode] = {
     "placement": PLACEMENT,
     "commonsense": COMMONSENSE,
     "free-space": FREE_SPACE,
+    "capability": CAPABILITY,
 }
 
 _SAFE = re.compile(r"[^A-Za-z0-9._-]+")

@@ -220,6 +220,7 @@ def run_demo(out_dir: Path, *, days: int = 41, seed: int = 0, store: Store | Non
     t = time.perf_counter()
     report.plan = plan_tidy(store, out_dir / "plan", objects=wanted, truth=truth, name="demo")
     report.time("resolve + plan", t)
+    report.lines += [f"not tidied: {why}" for why in report.plan.built.skipped]  # type: ignore[attr-defined]
     if not report.plan.solved:
         return report
 

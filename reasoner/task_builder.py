@@ -15,7 +15,8 @@ Where each piece comes from:
 * OPERABLE / ACCESSIBLE of each spot: ``containment.spot_facts`` (SPARQL ``spot_facts.rq``), the map's
   cells folded into their region;
 * doors: the map's doors on the way to each spot (``spot_facts.rq``); a closed door must end closed;
-* the robot: at the dock (``DOCK``), where every tidy run starts.
+* the robot: at the dock (``DOCK``), where every tidy run starts; what it cannot carry (``planning.capability``,
+  carry verdicts in the KB) is reported in ``BuiltTask.skipped`` and not planned.
 
 Names are the simulator's, which the physics executor uses: a spot is a region id (``fridge_shelf_2``), a
 location a furniture id (``fridge``), a door a door id (``fridge_door``), an item the sim's object id when
@@ -135,6 +136,7 @@ def build_task(store: Store, *, objects: Sequence[str] | None = None, truth: Map
     from reasoner.containment import locate, spot_facts
     from reasoner.placement.misplaced import MISPLACED_BELOW, misplaced
     from reasoner.placement.places import stored_places
+    from reasoner.planning.capability import assert_capabilities, cannot_carry
     from reasoner.resolution import resolve
     from reasoner.semantic.goal_poses import assert_plan, class_geometry, patrol_objects, region_surfaces, reserve
 
@@ -164,7 +166,12 @@ def build_task(store: Store, *, objects: Sequence[str] | None = None, truth: Map
     clusters = {p.cluster: p for model in stored_places(store).values() for p in model.places}
     requests: list[ItemRequest] = []
     here: dict[str, str] = {}
+    assert_capabilities(store)  # the robot's verdicts for the ontology's classes as they are now
+    limits = cannot_carry(store)
     for (item_name, m), loc in zip(chosen, where):
+        if m.cls in limits:
+            built.skipped.append(f"{item_name} ({local(m.cls)}) is not portable for this robot: {limits[m.cls]}")
+            continue
         region = _region_id(loc.node, parent) or next(
             (local(c.iri) for c in loc.chain if "/region/" in c.iri), None)
         if region is None:

@@ -40,6 +40,8 @@ DOCK = "dock"
 #: A truth object within this distance (m) of a sighting is the object seen.
 TRUTH_MATCH = 0.3
 DEFAULT_K = 100
+#: The drive cost from the dock (which is not on the map) to anywhere: about a 4 m drive.
+DOCK_MOVE_COST = 40
 #: A sighting in no region's box goes to the nearest region within this distance (m), at its height.
 NEAREST_REGION = 0.8
 
@@ -203,6 +205,10 @@ def build_task(store: Store, *, objects: Sequence[str] | None = None, truth: Map
     items: list[Item] = []
     for req in requests:
         cands = tuple(sorted(candidates.get(req.name, ()), key=lambda c: (c.cost, c.spot)))
+        if not cands and req.places:  # every candidate region full for it: plan the others, say why
+            built.skipped.append(f"{req.name} ({local(req.cls)}): no room for it in "
+                                 + ", ".join(no_room.get(req.name, ())) + " (every candidate region OCCUPIED)")
+            continue
         items.append(Item(req.name, here[req.name], cands, local(req.cls), tuple(no_room.get(req.name, ()))))
         built.sources.append(ItemSource(req.name, local(req.cls), req.position, here[req.name],
                                         next(m.probability for n, m in chosen if n == req.name),
@@ -212,9 +218,22 @@ def build_task(store: Store, *, objects: Sequence[str] | None = None, truth: Map
     wanted_regions = {i.spot for i in items} | {c.spot for i in items for c in i.candidates}
     spots = [Spot(rid, region_facts[rid]["furniture"] or rid, accessible=region_facts[rid]["accessible"],
                   operable=region_facts[rid]["operable"]) for rid in sorted(wanted_regions)]
+    furniture = {local(str(r["node"])): (float(r["x"]), float(r["y"])) for r in rows  # type: ignore[arg-type]
+                 if "/furniture/" in str(r["node"])}
     built.task = TidyTask(robot="robot", robot_location=DOCK, items=tuple(items), spots=tuple(spots),
-                          doors=tuple(_doors(region_facts, wanted_regions)), name=name)
+                          doors=tuple(_doors(region_facts, wanted_regions)), name=name,
+                          move_costs=_move_costs({s.location for s in spots}, furniture),
+                          default_move_cost=DOCK_MOVE_COST)
     return built
+
+
+def _move_costs(locations: set[str], centres: Mapping[str, tuple[float, float]]) -> dict[tuple[str, str], int]:
+    """Drive costs between the task's furniture: the distance between their centres in decimetres (at
+    least 1), small beside placement costs (floor(k / p) >= k), so the likeliest places still win and the
+    route between them is short."""
+    known = sorted(loc for loc in locations if loc in centres)
+    return {(a, b): max(1, round(10 * math.dist(centres[a], centres[b])))
+            for a in known for b in known if a != b}
 
 
 def _region_facts(facts: Sequence, parent: Mapping[str, str]) -> dict[str, dict]:

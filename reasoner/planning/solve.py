@@ -23,6 +23,7 @@ from unified_planning.shortcuts import MinimizeActionCosts, OneshotPlanner, get_
 from reasoner.planning import explain, pddl
 from reasoner.planning.actions import GroundAction
 from reasoner.planning.problem import TidyTask
+from reasoner.planning.shortcut import shortcut
 from reasoner.planning.validate import validate
 
 OPTIMAL = "fast-downward-opt"
@@ -185,6 +186,13 @@ def solve_problem(problem: upm.Problem, engine: str, timeout_s: float | None = N
     if not check.valid:
         return PlanResult(PlanStatus.ERROR, engine, actions, None, elapsed,
                           f"{engine} returned an invalid plan: {check.reason}", log)
+    if status is PlanStatus.SOLVED_SATISFICING:
+        shorter = shortcut(actions)
+        if shorter != actions:
+            better = validate(problem, shorter)
+            if better.valid and better.cost is not None and check.cost is not None and better.cost <= check.cost:
+                log += f"\nshortcut: {len(actions)} -> {len(shorter)} steps, cost {check.cost} -> {better.cost}"
+                actions, check = shorter, better
     return PlanResult(status, engine, actions, check.cost, elapsed, log=log)
 
 

@@ -110,7 +110,7 @@ def test_several_items_share_a_region_and_nothing_overlaps(kb) -> None:
 def test_free_space_facts_are_in_the_kb_with_their_patrol(kb) -> None:
     store, _, built = kb
     rows = select(store, "candidate_placements").python_rows()
-    assert {r["item"] for r in rows} == {i.name for i in built.task.items}
+    assert {i.name for i in built.task.items} <= {r["item"] for r in rows}  # and those with no room at all
     assert all("/episode/" in str(r["patrol"]) for r in rows)
     n = store.query(f"SELECT (COUNT(*) AS ?n) WHERE {{ GRAPH <{graphs.FREE_SPACE.value}> "
                     "{ ?f a <https://w3id.org/tidykb/ontology#FreeSpace> } }")

@@ -96,14 +96,17 @@ def ensure_ontology(store: Store, *, force: bool = False) -> dict[NamedNode, boo
     """Load tidy.ttl into ``graphs.ONTOLOGY`` and shapes.ttl into ``graphs.SHAPES`` where missing or changed.
 
     A graph edited by the user (:func:`is_edited`) is kept unless ``force``. Idempotent; returns, per
-    graph, whether it was (re)written. Each write is atomic (``replace_graph``).
+    graph, whether it was (re)written. The graphs that change are written in one atomic update
+    (``replace_graphs``), so a crash never leaves a new ontology beside old shapes.
     """
     written: dict[NamedNode, bool] = {}
+    changes = {}
     for item in (ontology(), shapes()):
         stale = force or not (is_current(store, item) or is_edited(store, item.graph))
         if stale:
-            store.replace_graph(item.graph, item.with_marker())
+            changes[item.graph] = item.with_marker()
         written[item.graph] = stale
+    store.replace_graphs(changes)
     return written
 
 

@@ -10,6 +10,9 @@ Every write goes through :meth:`Store.replace_graph`, :meth:`Store.add_to_graph`
 SPARQL update (``DROP`` / ``ADD``), which every backend executes as one transaction: a write that fails
 leaves the store exactly as it was. Staging graphs are hidden from ``graphs``, ``count``, ``quads`` and
 ``dump``; a concurrent reader running its own ``GRAPH ?g`` query may glimpse one while a write is under way.
+A process killed between staging and publishing leaves its staging graphs behind: the embedded store on
+disk drops them when it is next opened for writing (see :mod:`kb.backends.oxigraph_store`, which also
+undoes an interrupted bulk load); on a remote endpoint they stay, hidden from these operations.
 """
 from __future__ import annotations
 
@@ -214,6 +217,12 @@ class Store(ABC):
         Returns the number of triples given (duplicates included)."""
         return self._publish_many({self._target(graph): _triples(triples)}, replace=True)[graph]
 
+    def replace_graphs(self, changes: dict[NamedNode, Iterable[Triple | Quad]]) -> dict[NamedNode, int]:
+        """Atomically make each graph of ``changes`` hold exactly its triples: all graphs change or none."""
+        if not changes:
+            return {}
+        return self._publish_many({self._target(g): _triples(t) for g, t in changes.items()}, replace=True)
+
     def add_to_graph(self, graph: NamedNode, triples: Iterable[Triple | Quad]) -> int:
         """Atomically add ``triples`` to ``graph``. Returns the number of triples given."""
         return self._publish_many({self._target(graph): _triples(triples)}, replace=False)[graph]
@@ -340,8 +349,11 @@ PREFIXES = {
 _PREFIX_FORMATS = {RdfFormat.TURTLE, RdfFormat.TRIG, RdfFormat.RDF_XML}
 
 
-def open_store(location: str | os.PathLike[str] | None = None) -> Store:
-    """Open the store at ``location`` (or ``$TIDYKB_STORE``, or the default path)."""
+def open_store(location: str | os.PathLike[str] | None = None, *, read_only: bool = False) -> Store:
+    """Open the store at ``location`` (or ``$TIDYKB_STORE``, or the default path).
+
+    ``read_only`` (a store on disk): share the store with other readers instead of taking it alone;
+    writes then raise :class:`StoreError`. Other backends ignore it."""
     loc = str(location) if location is not None else os.environ.get("TIDYKB_STORE") or DEFAULT_LOCATION
     if loc.startswith(("http://", "https://")):
         from kb.backends.sparql_endpoint import SparqlEndpointStore
@@ -354,7 +366,7 @@ def open_store(location: str | os.PathLike[str] | None = None) -> Store:
     if loc.startswith("memory:") or (":" in loc.split("/")[0] and not os.path.isabs(loc) and len(loc) > 2
                                      and loc.split(":")[0].isalpha() and len(loc.split(":")[0]) > 1):
         raise UsageError(f"unknown store location {loc!r}: use a path, 'memory:' or an http(s):// endpoint")
-    return OxigraphStore(loc)
+    return OxigraphStore(loc, read_only=read_only)
 
 
 __all__ = ["Store", "SelectResult", "QueryResult", "Term", "open_store", "parse_rdf", "format_from_path",

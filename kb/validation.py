@@ -165,6 +165,37 @@ def validate_store(store: Store, graph: ox.NamedNode | None = None) -> dict[ox.N
     return {g: validate(store.quads(g), shapes=shapes, ontology=ontology) for g in targets}
 
 
+def check_write(store: Store, quads: Iterable[ox.Quad], *, replace: bool = False) -> None:
+    """Refuse a write (``Store.load_quads``) that would add SHACL violations to a data graph.
+
+    Each data graph the quads touch is validated as it would be after the write (its current triples
+    plus the new ones, or only the new ones with ``replace``), with the store's own shapes and ontology.
+    A violation that the graph already had before is not the write's doing and is let through, so one
+    old mistake does not block every later load. Raises :class:`ValidationError`, writing nothing."""
+    by_graph: dict[ox.NamedNode, list[ox.Triple]] = {}
+    for q in quads:
+        if isinstance(q.graph_name, ox.NamedNode):
+            by_graph.setdefault(q.graph_name, []).append(q.triple)
+    targets = {g: t for g, t in by_graph.items() if g not in (graphs.ONTOLOGY, graphs.SHAPES)}
+    if not targets:
+        return
+    present = set(store.graphs())
+    shapes = to_graph(store.quads(graphs.SHAPES)) if graphs.SHAPES in present else None
+    ontology = to_graph(store.quads(graphs.ONTOLOGY)) if graphs.ONTOLOGY in present else None
+    for graph, triples in targets.items():
+        old = [q.triple for q in store.quads(graph)] if graph in present else []
+        report = validate(triples if replace else old + triples, shapes=shapes, ontology=ontology)
+        if report.conforms:
+            continue
+        had = {str(v) for v in validate(old, shapes=shapes, ontology=ontology).violations} if old else set()
+        new = [v for v in report.violations if str(v) not in had]
+        if new:
+            first = str(new[0])
+            more = f" (and {len(new) - 1} more)" if len(new) > 1 else ""
+            raise ValidationError(f"{graphs.short_name(graph)}: {first[:300]}{more}; nothing was loaded "
+                                  "(--no-validate loads it anyway)", [str(v) for v in new])
+
+
 def _sort_key(v: Violation) -> tuple[str, str, str, str]:
     return (v.focus_node, v.path or "", v.message, v.value or "")
 

@@ -17,7 +17,7 @@ pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning:rdflib.*")
 
 @pytest.fixture
 def loaded(cli, files: Path, store_location: str) -> str:
-    assert cli("--store", store_location, "load", str(files / "home.trig"), str(files / "kitchen.ttl")).code == 0
+    assert cli("--store", store_location, "load", "--no-validate", str(files / "home.trig"), str(files / "kitchen.ttl")).code == 0
     return store_location
 
 
@@ -40,7 +40,7 @@ def test_one_graph_round_trips_through_a_file(cli, loaded: str, tmp_path: Path, 
     with open_store(loaded) as s:
         original = s.dump(RdfFormat.N_TRIPLES, graphs.resolve("file/kitchen"))
     target = tmp_path / "again"
-    assert cli("--store", str(target), "load", str(out), "-g", "file/kitchen").code == 0
+    assert cli("--store", str(target), "load", "--no-validate", str(out), "-g", "file/kitchen").code == 0
     with open_store(target) as s:
         again = s.dump(RdfFormat.N_TRIPLES, graphs.resolve("file/kitchen"))
         assert s.graphs() == [graphs.resolve("file/kitchen")]
@@ -52,7 +52,7 @@ def test_everything_round_trips(cli, loaded: str, tmp_path: Path) -> None:
         out = tmp_path / f"all.{ext}"
         assert cli("--store", loaded, "export", "-o", str(out)).code == 0
         target = str(tmp_path / f"copy-{ext}")
-        assert cli("--store", target, "load", str(out)).code == 0
+        assert cli("--store", target, "load", "--no-validate", str(out)).code == 0
         a = rdflib.Dataset()
         a.parse(data=cli("--store", loaded, "export").out, format="nquads")
         b = rdflib.Dataset()

@@ -11,7 +11,7 @@ from kb.store import open_store
 
 
 def test_info_lists_graphs_with_counts(cli, files: Path, store_location: str) -> None:
-    assert cli("--store", store_location, "load", str(files / "home.trig"), str(files / "kitchen.ttl")).code == 0
+    assert cli("--store", store_location, "load", "--no-validate", str(files / "home.trig"), str(files / "kitchen.ttl")).code == 0
     result = cli("--store", store_location, "info")
     assert result.code == 0
     lines = result.out.splitlines()
@@ -53,10 +53,10 @@ def test_console_script_and_module(files: Path, tmp_path: Path) -> None:
     """Once through real processes: the installed ``tidykb`` script and ``python -m tidykb.cli``."""
     script = Path(sys.executable).with_name("tidykb")
     env = {**os.environ, "TIDYKB_STORE": str(tmp_path / "store")}
-    load = subprocess.run([str(script), "load", str(files / "kitchen.ttl")], env=env, capture_output=True,
+    load = subprocess.run([str(script), "load", "--no-validate", "--no-validate", str(files / "kitchen.ttl")], env=env, capture_output=True,
                           text=True, timeout=60)
     assert load.returncode == 0, load.stderr
-    bad = subprocess.run([str(script), "load", str(files / "bad.ttl")], env=env, capture_output=True, text=True,
+    bad = subprocess.run([str(script), "load", "--no-validate", "--no-validate", str(files / "bad.ttl")], env=env, capture_output=True, text=True,
                          timeout=60)
     assert bad.returncode == 1 and bad.stderr.startswith(f"tidykb: error: {files / 'bad.ttl'}:5:")
     info = subprocess.run([sys.executable, "-m", "tidykb.cli", "info"], env=env, capture_output=True, text=True,

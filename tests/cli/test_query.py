@@ -12,7 +12,7 @@ import pytest
 @pytest.fixture
 def loaded(cli, files: Path, tmp_path: Path) -> str:
     store = str(tmp_path / "store")
-    assert cli("--store", store, "load", str(files / "kitchen.ttl"), "-g", "semantic-map").code == 0
+    assert cli("--store", store, "load", "--no-validate", str(files / "kitchen.ttl"), "-g", "semantic-map").code == 0
     return store
 
 
@@ -119,6 +119,6 @@ def test_query_on_the_server(cli, files: Path, oxigraph_server: str) -> None:
 
     with open_store(oxigraph_server) as s:
         s.update("DROP ALL")
-    assert cli("--store", oxigraph_server, "load", str(files / "home.trig")).code == 0
+    assert cli("--store", oxigraph_server, "load", "--no-validate", str(files / "home.trig")).code == 0
     result = cli("--store", oxigraph_server, "query", "instances", "-p", "cls=tidy:Room", "-f", "csv")
     assert result.out.splitlines()[1].startswith("https://w3id.org/tidykb/id/kitchen,")

@@ -142,7 +142,7 @@ def test_validate_names_file_graphs_as_load_does(cli, home, tmp_path):
     data = tmp_path / "viol.ttl"
     data.write_text("@prefix tidy: <https://w3id.org/tidykb/ontology#> .\n"
                     "@prefix tidyid: <https://w3id.org/tidykb/id/> .\ntidyid:d1 a tidy:Detection .\n")
-    assert cli("--store", str(copy), "-q", "load", str(data)).code == 0
+    assert cli("--store", str(copy), "-q", "load", "--no-validate", str(data)).code == 0
     r = cli("--store", str(copy), "-q", "validate", "--graph", "file/viol")
     assert r.code == 1 and r.out and all(line.startswith("file/viol\ttidyid:d1\t") for line in r.out.splitlines())
 

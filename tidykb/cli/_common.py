@@ -13,8 +13,12 @@ from kb.store import Store, open_store
 
 
 @contextlib.contextmanager
-def store_from(args: argparse.Namespace) -> Iterator[Store]:
-    store = open_store(args.store)
+def store_from(args: argparse.Namespace, *, read_only: bool = False) -> Iterator[Store]:
+    """The store of ``--store``; ``read_only`` for verbs that only read (they share a store on disk with
+    each other). Notes what opening it cleaned up after an interrupted write."""
+    store = open_store(args.store, read_only=read_only)
+    for line in getattr(store, "recovered", ()):
+        note(args, f"tidykb: {line} (left by an interrupted write)")
     try:
         yield store
     finally:

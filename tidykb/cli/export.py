@@ -31,7 +31,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         fmt = format_from_path(args.output, args.format)
     graph = graphs.resolve(args.graph) if args.graph else None
-    with store_from(args) as store:
+    with store_from(args, read_only=True) as store:
         if graph is not None and graph not in store.graphs():
             known = ", ".join(graphs.short_name(g) for g in store.graphs()) or "none"
             raise UsageError(f"graph {graphs.short_name(graph)} is empty or absent (graphs: {known})")

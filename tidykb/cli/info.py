@@ -22,7 +22,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    with store_from(args) as store:
+    with store_from(args, read_only=True) as store:
         rows = [(graphs.short_name(row["g"]), row["g"].value, int(to_python(row["triples"])))  # type: ignore[arg-type, union-attr]
                 for row in select(store, "graphs")]
         location, backend = store.location, store.backend

@@ -24,6 +24,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "(ttl, trig, nt, nq, jsonld, rdf); needed for stdin")
     parser.add_argument("--replace", action="store_true",
                         help="make each target graph hold exactly the loaded triples (default: add to it)")
+    parser.add_argument("--no-validate", action="store_true",
+                        help="skip the SHACL check of the data graphs as they would be after the load "
+                             "(by default a load that adds a violation is refused, exit 1)")
     parser.set_defaults(func=run)
 
 
@@ -58,6 +61,10 @@ def parse_inputs(paths: list[str], *, graph: str | None = None, fmt: str | None 
 def run(args: argparse.Namespace) -> int:
     quads = parse_inputs(args.files, graph=args.graph, fmt=args.format, announce=lambda m: note(args, m))
     with store_from(args) as store:
+        if not args.no_validate:
+            from kb.validation import check_write  # rdflib and pyshacl: only when checking
+
+            check_write(store, quads, replace=args.replace)
         written = store.load_quads(quads, replace=args.replace)
     for graph, count in written.items():
         verb = "replaced with" if args.replace else "added"

@@ -114,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
     params = {k: v for k, v in args.params(args).items() if v is not None}
     query = queries.load_query(args.query)
     query.bind(**params)  # parameter errors before the store is opened
-    with store_from(args) as store:
+    with store_from(args, read_only=True) as store:
         result = memory.ask(store, args.query, **params)
     sys.stdout.write(format_select(result, args.format))
     return 0

@@ -52,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
     sparql = query.bind(**params)  # unknown or missing parameters fail here, before the store is opened
     if query.is_update and not args.update:
         raise UsageError(f"query {query.name} is an update ({query.form}); pass --update to change the store")
-    with store_from(args) as store:
+    with store_from(args, read_only=not query.is_update) as store:
         try:
             if query.is_update:
                 store.update(sparql)

@@ -32,7 +32,7 @@ def run(args: argparse.Namespace) -> int:
     from kb.validation import data_graphs, validate_store
 
     graph = graphs.resolve(args.graph) if args.graph else None
-    with store_from(args) as store:
+    with store_from(args, read_only=True) as store:
         if graph is not None and graph not in store.graphs():
             known = ", ".join(render_graph(g) for g in data_graphs(store)) or "none"
             raise UsageError(f"graph {args.graph!r} is not in the store (data graphs: {known})")

@@ -37,9 +37,9 @@ from pyoxigraph import NamedNode
 
 from kb import graphs
 from kb.errors import UsageError
-from kb.queries import expand_iri, select
+from kb.queries import select
 from kb.store import Store
-from kb.vocab import CLASSES, COCO_CLASSES, NAMESPACE, tidy
+from kb.vocab import tidy
 
 #: Pseudo-observations the commonsense prior is worth: 20 samples of this home outweigh it.
 DEFAULT_ALPHA = 20.0
@@ -259,7 +259,7 @@ def resolve(store: Store, cls: str | NamedNode, *, k: int = DEFAULT_K, alpha: fl
         raise UsageError(f"k must be > 0, not {k}")
     if not (alpha >= 0 and math.isfinite(alpha)):
         raise UsageError(f"alpha must be a number >= 0, not {alpha}")
-    cls_iri = class_iri(cls)
+    cls_iri = class_iri(cls, store)
     clusters = latest_clusters(store, placement=placement, semantic_map=semantic_map)
     own = [c for c in clusters.get(cls_iri, []) if c.support > 0]
     places: dict[str, _Place] = {}
@@ -415,23 +415,14 @@ def _spots(store: Store, places: Sequence[_Place], semantic_map: NamedNode) -> d
 
 
 # -- names ------------------------------------------------------------------------------------------------
-def class_iri(cls: str | NamedNode) -> str:
-    """The class IRI for an IRI, ``tidy:Bottle``, ``Bottle``, ``bottle`` or a COCO label (``wine glass``)."""
+def class_iri(cls: str | NamedNode, store: Store | None = None) -> str:
+    """The class IRI for an IRI, ``tidy:Bottle``, ``Bottle``, ``bottle``, a COCO label (``wine glass``) or a
+    free-text name (``mug`` -> tidy:Cup: :func:`reasoner.class_names.resolve_class_name`, which also says why)."""
     if isinstance(cls, NamedNode):
         return cls.value
-    text = cls.strip()
-    if ":" in text:
-        try:
-            return expand_iri(text)
-        except ValueError as err:
-            raise UsageError(f"class {cls!r}: {err}") from None
-    folded = {c.lower(): c for c in CLASSES}
-    key = text.replace(" ", "").replace("_", "").replace("-", "").lower()
-    if key in folded:
-        return NAMESPACE + folded[key]
-    if text.lower() in COCO_CLASSES:
-        return NAMESPACE + COCO_CLASSES[text.lower()]
-    raise UsageError(f"unknown class {cls!r}: give a tidy: class (e.g. tidy:Bottle), its local name or a COCO label")
+    from reasoner.class_names import resolve_class_name
+
+    return resolve_class_name(cls, store).iri
 
 
 def local_name(iri: str | None) -> str:

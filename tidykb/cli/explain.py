@@ -10,6 +10,7 @@ from kb import bootstrap
 from kb.errors import UsageError
 from reasoner import resolution
 from tidykb.cli._common import note, store_from
+from tidykb.cli.class_arg import class_arg
 from tidykb.cli.query import shorten
 
 # IRIs inside the explanation's sentences, shown as prefixed names like the other tables (JSON keeps them whole).
@@ -24,7 +25,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "home (or of its ontology siblings when it has none) against the commonsense prior, "
                     "posterior = alpha * prior + local samples. Prints the winner, the rule that won, the "
                     "facts behind it and every candidate with its probability and planning cost floor(k / p).")
-    parser.add_argument("cls", metavar="CLASS", help="tidy:Bottle, Bottle, bottle or a COCO label ('wine glass')")
+    parser.add_argument("cls", metavar="CLASS",
+                        help="tidy:Bottle, Bottle, bottle, a COCO label ('wine glass') or a free-text name ('mug')")
     parser.add_argument("--format", choices=("table", "json"), default="table", help="output format (default table)")
     parser.add_argument("--alpha", type=float, default=resolution.DEFAULT_ALPHA,
                         help=f"the commonsense prior's worth in samples (default {resolution.DEFAULT_ALPHA:g})")
@@ -44,7 +46,8 @@ def run(args: argparse.Namespace) -> int:
         bootstrap.ensure_ontology(store)
         if bootstrap.ensure_commonsense(store):
             note(args, "tidykb: loaded the packaged commonsense priors into the store")
-        result = resolution.resolve(store, args.cls, k=args.k, alpha=args.alpha,
+        cls = class_arg(args, args.cls, store)
+        result = resolution.resolve(store, cls, k=args.k, alpha=args.alpha,
                                     max_candidates=args.max_candidates, borrow=not args.no_borrow)
     if args.format == "json":
         json.dump(result.as_dict(), sys.stdout, indent=1)

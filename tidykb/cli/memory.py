@@ -2,7 +2,8 @@
 
 Each reads only the logs that can hold the answer (``kb.memory``: by the days and episodes each log has),
 with the same rows as ``tidykb query NAME`` on the whole store. CLASS is a detector label (``bottle``,
-``"wine glass"``), an ontology class name (``WineGlass``, ``tidy:Drinkware``) or a full IRI; a superclass
+``"wine glass"``), an ontology class name (``WineGlass``, ``tidy:Drinkware``), a full IRI or any free-text
+name (``mug``: reasoner.class_names, with a note on stderr of the class it was taken for); a superclass
 matches its subclasses.
 """
 from __future__ import annotations
@@ -10,9 +11,10 @@ from __future__ import annotations
 import argparse
 import sys
 
-from kb import memory, queries, vocab
+from kb import memory, queries
 from kb.errors import UsageError
 from tidykb.cli._common import store_from
+from tidykb.cli.class_arg import class_arg
 from tidykb.cli.query import FORMATS, format_select
 
 HELP = "ask episodic memory: last-seen, between, by-hour, by-weekday, in-box, stats, poses, logs, actions"
@@ -32,31 +34,31 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         return p
 
     p = verb("last-seen", "last_seen", "where a class of object was last seen",
-             lambda a: {"cls": class_iri(a.cls)})
+             lambda a: {"cls": class_arg(a, a.cls)})
     p.add_argument("cls", metavar="CLASS")
     p = verb("last-seen-object", "last_seen_object", "where one object (an IRI) was last seen",
              lambda a: {"object": a.object})
     p.add_argument("object", metavar="OBJECT")
     p = verb("between", "detections_between", "detections of a class between two times",
-             lambda a: {"cls": class_iri(a.cls), "start": a.start, "end": a.end})
+             lambda a: {"cls": class_arg(a, a.cls), "start": a.start, "end": a.end})
     p.add_argument("cls", metavar="CLASS")
     p.add_argument("start", metavar="T1", help="ISO time, e.g. 2024-03-01T08:00:00Z (inclusive)")
     p.add_argument("end", metavar="T2", help="ISO time (exclusive)")
     p = verb("by-hour", "detections_by_hour", "detections within hours of the day (UTC), e.g. 7 9",
-             lambda a: {"cls": class_iri(a.cls) if a.cls else None, "from_hour": a.from_hour,
+             lambda a: {"cls": class_arg(a, a.cls) if a.cls else None, "from_hour": a.from_hour,
                         "to_hour": a.to_hour, **window(a)})
     p.add_argument("from_hour", type=int, metavar="FROM", help="first hour, 0..23")
     p.add_argument("to_hour", type=int, metavar="TO", help="last hour (inclusive), 0..23; TO < FROM wraps")
     p.add_argument("--class", dest="cls", metavar="CLASS")
     window_options(p)
     p = verb("by-weekday", "detections_by_weekday", "detections made on one day of the week",
-             lambda a: {"weekday": weekday(a.weekday), "cls": class_iri(a.cls) if a.cls else None, **window(a)})
+             lambda a: {"weekday": weekday(a.weekday), "cls": class_arg(a, a.cls) if a.cls else None, **window(a)})
     p.add_argument("weekday", metavar="DAY", help="monday..sunday or 1..7")
     p.add_argument("--class", dest="cls", metavar="CLASS")
     window_options(p)
     p = verb("in-box", "detections_in_box", "detections inside an axis-aligned box of the map",
              lambda a: {"min_x": a.box[0], "min_y": a.box[1], "min_z": a.box[2], "max_x": a.box[3],
-                        "max_y": a.box[4], "max_z": a.box[5], "cls": class_iri(a.cls) if a.cls else None,
+                        "max_y": a.box[4], "max_z": a.box[5], "cls": class_arg(a, a.cls) if a.cls else None,
                         **window(a)})
     p.add_argument("box", nargs=6, type=float, metavar=("MINX", "MINY", "MINZ", "MAXX", "MAXY", "MAXZ"))
     p.add_argument("--class", dest="cls", metavar="CLASS")
@@ -64,7 +66,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = verb("stats", "counts_per_class_per_day", "detections per class per day", window)
     window_options(p)
     p = verb("poses", "robot_pose_at_detections", "the robot's pose at each detection",
-             lambda a: {"cls": class_iri(a.cls) if a.cls else None, "start": a.start, "end": a.end})
+             lambda a: {"cls": class_arg(a, a.cls) if a.cls else None, "start": a.start, "end": a.end})
     p.add_argument("--class", dest="cls", metavar="CLASS")
     p.add_argument("--start", metavar="T1")
     p.add_argument("--end", metavar="T2")
@@ -85,19 +87,6 @@ def window_options(p: argparse.ArgumentParser) -> None:
 
 def window(a: argparse.Namespace) -> dict:
     return {"start": a.start, "end": a.end}
-
-
-def class_iri(text: str) -> str:
-    """A class IRI from a detector label, a tidy: local name, a prefixed name or a full IRI."""
-    if text.startswith(("http://", "https://", "<")) or text.startswith(tuple(p + ":" for p in ("tidy", "soma"))):
-        return text
-    try:
-        return vocab.coco_class(text.replace("_", " ").lower()).value
-    except KeyError as label_error:
-        try:
-            return vocab.term(text).value
-        except AttributeError:
-            raise UsageError(f"unknown class {text!r}: {str(label_error).strip(chr(34))}") from None
 
 
 def weekday(text: str) -> int:

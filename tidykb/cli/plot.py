@@ -21,7 +21,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Draw the learned placement map of a class (the mixture density projected on the floor, "
                     "the semantic map's furniture outlines, the cluster means with their probabilities) as a "
                     "PNG. With --all: every class, one file each into -o DIR, or one grid if -o ends in .png.")
-    placement.add_argument("cls", metavar="CLASS", nargs="?", help="tidy:Bottle, Bottle, bottle or 'wine glass'")
+    placement.add_argument("cls", metavar="CLASS", nargs="?", help="tidy:Bottle, Bottle, bottle, 'wine glass' or a free-text name ('mug')")
     placement.add_argument("--all", action="store_true", help="every class with a model")
     placement.add_argument("-o", "--output", required=True, metavar="FILE.png|DIR|-",
                            help="where to write (- : one class's PNG on stdout)")
@@ -32,7 +32,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run_placement(args: argparse.Namespace) -> int:
     from reasoner.placement import plot
     from reasoner.placement.places import stored_places
-    from reasoner.resolution import class_iri, local_name
+    from reasoner.resolution import local_name
+    from tidykb.cli.class_arg import class_arg
 
     if bool(args.cls) == bool(args.all):
         raise UsageError("give a CLASS or --all")
@@ -43,12 +44,12 @@ def run_placement(args: argparse.Namespace) -> int:
         bootstrap.ensure_ontology(store)
         if not args.all:
             if args.output == "-":
-                return _plot_to_stdout(store, class_iri(args.cls), args)
+                return _plot_to_stdout(store, class_arg(args, args.cls, store), args)
             if out.suffix.lower() != ".png":
                 raise UsageError(f"{args.output}: the picture is a PNG; name it FILE.png")
             if not out.parent.exists():
                 raise UsageError(f"{args.output}: directory {out.parent} does not exist")
-            cls = class_iri(args.cls)
+            cls = class_arg(args, args.cls, store)
             try:
                 plot.plot_class(store, cls, out, dpi=args.dpi)
             except LookupError:

@@ -14,6 +14,7 @@ from kb.errors import UsageError
 from kb.queries import load_query
 from kb.store import PREFIXES, SelectResult, Term
 from tidykb.cli._common import note, store_from
+from tidykb.cli.class_arg import class_arg
 
 HELP = "run a named SPARQL query (see queries/) or a .rq file"
 FORMATS = ("table", "csv", "tsv", "json")
@@ -49,6 +50,10 @@ def parse_params(pairs: list[str]) -> dict[str, str]:
 def run(args: argparse.Namespace) -> int:
     query = load_query(args.query)
     params = parse_params(args.param)
+    cls = query.parameters.get("cls")
+    value = params.get("cls", "")
+    if cls is not None and cls.type == "iri" and value.strip() and not any(c in value for c in ":<"):
+        params["cls"] = class_arg(args, value)  # a free-text class name ("mug"); IRIs are checked by bind
     sparql = query.bind(**params)  # unknown or missing parameters fail here, before the store is opened
     if query.is_update and not args.update:
         raise UsageError(f"query {query.name} is an update ({query.form}); pass --update to change the store")

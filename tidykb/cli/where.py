@@ -18,18 +18,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="The places (clusters of the latest placement model) of an object class, most probable "
                     "first: probability (share of its placements), cost floor(k / p), the region and furniture "
                     "holding the place, its mean and spread.")
-    parser.add_argument("cls", metavar="CLASS", help="tidy:Bottle, Bottle, bottle or a COCO label ('wine glass')")
+    parser.add_argument("cls", metavar="CLASS", help="tidy:Bottle, Bottle, bottle, a COCO label ('wine glass') or a free-text name ('mug')")
     parser.add_argument("--format", choices=("table", "json"), default="table")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from reasoner.placement.places import stored_places
-    from reasoner.resolution import class_iri, local_name
+    from reasoner.resolution import local_name
+    from tidykb.cli.class_arg import class_arg
 
-    cls = class_iri(args.cls)
     with store_from(args) as store:
         bootstrap.ensure_ontology(store)
+        cls = class_arg(args, args.cls, store)
         model = stored_places(store, cls).get(cls)
     if model is None:
         print(f"tidykb: no placement model for {local_name(cls)}: run `tidykb learn` (or it was never seen)",

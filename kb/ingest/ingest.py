@@ -127,8 +127,10 @@ class LogGraph:
 
 
 def log_identity(path: str | os.PathLike[str], start_ns: int | None) -> LogIdentity:
-    """The log's identity: its file name and the log time of its first message. A recovered copy of a log is the same log
-    (its graph is replaced by a later full ingest); a different recording under the same name is not."""
+    """The log's identity: its file name and its start time as the file records it
+    (``LogReader.identity_time``: the summary's statistics, else the first chunk's head). A damaged copy
+    of a log, salvaged with --recover, is the same log (its graph is replaced by a later full ingest);
+    a different recording under the same name is not."""
     name = Path(path).name
     stem = Path(path).stem
     digest = sha256(f"{name}\0{start_ns}".encode()).hexdigest()[:10]
@@ -358,7 +360,7 @@ def build_log_graph(path: str | os.PathLike[str], labels: LabelMap,
             (str(r["robot"]) for *_, r in action_records if r.get("robot")), None) or "robot"
     report.messages = reader.report.messages
     report.read = reader.report
-    identity = log_identity(path, reader.first_time)
+    identity = log_identity(path, reader.identity_time)
     report.log_id = identity.log_id
     graph = graphs.episodic(identity.log_id)
     report.graph = graph.value
@@ -762,7 +764,7 @@ def log_graph(store: Store, log: str | os.PathLike[str]) -> NamedNode:
         reader = LogReader(text, recover=True)
         for _ in reader:
             break
-        graph = graphs.episodic(log_identity(text, reader.first_time).log_id)
+        graph = graphs.episodic(log_identity(text, reader.identity_time).log_id)
     elif text.startswith(graphs.EPISODIC_PREFIX):
         graph = NamedNode(text)
     else:

@@ -1,21 +1,28 @@
 """Reading ROS 2 MCAP logs strictly, or salvaging what is readable (``recover=True``).
 
 Strict mode refuses a log at its first problem with an :class:`LogError` that names the problem and the
-byte offset (or the message): empty file, not MCAP, truncated, a chunk whose CRC or compression is
-broken, a data-section CRC mismatch, a message that does not decode, log times going backwards, a topic
-whose type cannot be known (no schema). Ingest reads the whole log before writing anything, so a refused
-log leaves the store untouched.
+byte offset (or the message): empty file, not MCAP, an opcode that is not an MCAP record, a record whose
+length runs past the end, a Footer anywhere but just before the closing magic, a missing closing magic,
+a chunk whose CRC, size or compression is broken, a data-section CRC mismatch, a summary section whose
+CRC does not match, whose records do not parse or that disagrees with the data section (statistics,
+channels, schemas), a message that does not decode, a log time past 2^63 - 1 ns, log times going
+backwards, a topic whose type cannot be known (no schema). Everything the official ``mcap`` reader
+checks with ``validate_crcs=True`` is checked here too (tests/kb/ingest/test_damaged_logs.py runs both on
+the same damaged files). Ingest reads the whole log before writing anything, so a refused log leaves the
+store untouched.
 
-Recover mode keeps every message that reads cleanly and counts what is lost: it stops at a truncation,
-skips a corrupted chunk (its message count comes from the MessageIndex records that follow it, so message
-indices after it stay those of the intact file), and drops undecodable or out-of-order messages and the
-messages of untyped topics.
+Recover mode keeps every message that reads cleanly and counts what is lost. It reads the summary first
+(when the end of the file is intact) for the channels and schemas a lost chunk declared and for the
+chunk index; at a framing error (a broken opcode or length) it resynchronizes on the next chunk that
+parses and passes its CRC, and it counts the messages it skipped from their MessageIndex records, so
+message indices after the damage stay those of the intact file; a truncated file keeps the complete
+messages of its cut-off chunk. The log's identity time (:attr:`LogReader.identity_time`) comes from the
+summary or the first chunk's head, not from the first message read, so a salvaged copy is the same log.
 
 The records are parsed here rather than through ``mcap.reader`` because errors must carry offsets and a
 bad chunk must be skippable, and for speed: the file is memory-mapped and record heads and the messages
 inside chunks are read with ``struct`` in place (mcap's stream reader makes a Python call per field,
-which was a third of ingest time); the other record classes are mcap's own. Message indexes are parsed
-only to count the messages of a skipped chunk (the data-section CRC covers them anyway).
+which was a third of ingest time); the other record classes are mcap's own.
 """
 from __future__ import annotations
 
@@ -31,7 +38,8 @@ from typing import Any, NamedTuple
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import EndOfFile, McapError
 from mcap.opcode import Opcode
-from mcap.records import Channel, Chunk, DataEnd, Footer, Header, Message, MessageIndex, Schema
+from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, Message, MessageIndex,
+                          Schema, Statistics)
 from mcap.stream_reader import CRCValidationError
 from mcap_ros2.decoder import DecoderFactory
 
@@ -90,7 +98,9 @@ class LogReader:
         self.schemas: dict[int, Schema] = {}
         self.channels: dict[int, Channel] = {}
         self.start_time: int | None = None   # the earliest log time kept
-        self.first_time: int | None = None   # the log time of the first message in the file (its identity)
+        self.first_time: int | None = None   # the log time of the first message read
+        self._stats_start: int | None = None  # the summary's message_start_time
+        self._first_chunk_start: int | None = None  # of the file's first chunk, read before any damage
         self._factory = DecoderFactory()
         self._decoders: dict[int, Callable[[bytes], Any]] = {}
         self._values: dict[int, Callable[[bytes], Any]] = {}
@@ -104,6 +114,17 @@ class LogReader:
     @property
     def end_time(self) -> int | None:
         return self._last_time
+
+    @property
+    def identity_time(self) -> int | None:
+        """The log's start time as the file itself records it, the same for a damaged copy as for the
+        intact file where the damage allows: the summary's statistics (message_start_time), else the first
+        chunk's start time (its record head), else the first message read. For a log written in time
+        order (every recorder; the simulated home) the three agree on the intact file."""
+        for value in (self._stats_start, self._first_chunk_start, self.first_time):
+            if value is not None:
+                return value
+        return None
 
     # -- errors -----------------------------------------------------------------------------------------
     def _fail(self, problem: str, offset: int | None = None, *, lost: int = 0,
@@ -128,36 +149,72 @@ class LogReader:
 
     def _records(self, buf: mmap.mmap, size: int) -> Iterator[LogMessage]:
         """Top-level records, parsed in place (struct on the mapped file; mcap's stream reader costs a
-        Python call per field). The data-section CRC is computed over the bytes before ``DataEnd``."""
+        Python call per field). Strict mode checks every record's opcode and length, the chunk CRCs and
+        sizes, the data-section CRC (over the bytes before ``DataEnd``), the summary section (its records,
+        its CRC, its statistics against what was read), the Footer's place and the closing magic.
+
+        Recover mode reads the summary first (from the end of the file, when that is intact) for the
+        channels and schemas that a lost chunk may have declared and for the message counts; at a
+        framing error it resynchronizes on the next chunk that parses and passes its CRC, and counts the
+        messages of what it skipped from their message indexes."""
+        summary = self._summary(buf, size)
+        for record in summary.records if summary is not None else ():
+            if isinstance(record, Statistics) and record.message_count:
+                self._stats_start = record.message_start_time
+        if summary is not None and self.recover:
+            for record in summary.records:
+                if isinstance(record, Schema):
+                    self.schemas.setdefault(record.id, record)
+                elif isinstance(record, Channel):
+                    self.channels.setdefault(record.id, record)
         skipping_chunk_at: int | None = None
         counted_skip = False
         first = True
+        data_end_at: int | None = None
         offset = len(MAGIC)
         while True:
             if offset >= size:
                 self._fail("truncated: the file ends before the MCAP footer", offset, uncountable=True)
-                return
+                break
             if size - offset < 9:
                 self._fail("truncated inside a record header", offset, bytes_lost=size - offset,
                            uncountable=True)
-                return
+                break
             opcode, length = _RECORD_HEAD(buf, offset)
             body_at = offset + 9
-            if length > size - body_at:
-                name = _opcode_name(opcode)
+            if first and opcode != Opcode.HEADER:
+                raise LogError(self.path, f"not an MCAP file (first record is {_opcode_name(opcode)}, "
+                                          "not a Header)", offset)
+            first = False
+            problem = None
+            if opcode not in _KNOWN_OPCODES:
+                problem = f"{_opcode_name(opcode)} record: not an MCAP record (corrupted framing)"
+            elif length > size - body_at:
                 left = size - body_at
-                self._fail(f"truncated: {name} record of {length} bytes runs past the end of the file "
-                           f"({left} bytes left)", offset, bytes_lost=size - offset, uncountable=True)
-                if opcode == Opcode.CHUNK and left > 0:
-                    # Recover mode: the chunk's head decompresses; keep its complete messages.
+                problem = (f"truncated: {_opcode_name(opcode)} record of {length} bytes runs past the end "
+                           f"of the file ({left} bytes left)")
+                if summary is not None:  # the end is intact: the length is what is broken
+                    problem = (f"corrupted {_opcode_name(opcode)} record: its length ({length} bytes) runs "
+                               "past the end of the file")
+            elif opcode == Opcode.FOOTER and body_at + length != size - len(MAGIC):
+                problem = (f"Footer record {size - len(MAGIC) - body_at - length} bytes before the end of "
+                           "the file (corrupted framing)")
+            elif opcode in _DATA_OPCODES and data_end_at is not None:
+                problem = f"{_opcode_name(opcode)} record after DataEnd, in the summary section"
+            if problem is not None:
+                if not self.recover:
+                    raise LogError(self.path, problem, offset)
+                if opcode == Opcode.CHUNK and length > size - body_at and summary is None:
+                    # A cut-off file: the chunk's head decompresses; keep its complete messages.
+                    self._fail(problem, offset, bytes_lost=size - offset, uncountable=True)
                     yield from self._salvage_chunk(buf[body_at:size], offset)
-                return
+                    break
+                resume = self._resync(buf, size, offset, summary, problem)
+                if resume is None:
+                    break
+                offset = resume
+                continue
             here, offset = offset, body_at + length
-            if first:
-                first = False
-                if opcode != Opcode.HEADER:
-                    raise LogError(self.path, f"not an MCAP file (first record is {_opcode_name(opcode)}, "
-                                              "not a Header)", here)
             if skipping_chunk_at is not None and opcode != Opcode.MESSAGE_INDEX:
                 # A log written without message indexes cannot say how much the chunk held.
                 self.report.lost_unknown |= not counted_skip
@@ -168,21 +225,35 @@ class LogReader:
                 crc_before = zlib.crc32(memoryview(buf)[:here])
             try:
                 record = _parse(opcode, buf[body_at:offset] if length else b"")
+                if isinstance(record, Message) and record.log_time > _MAX_TIME:
+                    raise McapError(f"log time {record.log_time} ns is past the year 2262")
             except Exception as err:  # noqa: BLE001 - any parse failure of a record is corruption
-                self._fail(f"corrupted {_opcode_name(opcode)} record ({_why(err)})", here,
-                           bytes_lost=9 + length, uncountable=opcode == Opcode.CHUNK)
+                problem = f"corrupted {_opcode_name(opcode)} record ({_why(err)})"
+                if opcode == Opcode.CHUNK and self.recover:  # its length may be what is broken
+                    resume = self._resync(buf, size, here, summary, problem)
+                    if resume is None:
+                        break
+                    offset = resume
+                    continue
+                self._fail(problem, here, bytes_lost=9 + length, lost=opcode == Opcode.MESSAGE)
+                if opcode == Opcode.MESSAGE:
+                    self._next_index += 1
                 continue
             if isinstance(record, Header):
                 self.header = record
             elif isinstance(record, Schema):
-                self.schemas[record.id] = record
+                if data_end_at is None:
+                    self.schemas[record.id] = record
             elif isinstance(record, Channel):
-                self.channels[record.id] = record
+                if data_end_at is None:
+                    self.channels[record.id] = record
             elif isinstance(record, Message):
                 m = self._message(record.channel_id, record.log_time, record.data, here)
                 if m is not None:
                     yield m
             elif isinstance(record, Chunk):
+                if self._first_chunk_start is None and not self.report.problems and self._next_index == 0:
+                    self._first_chunk_start = record.message_start_time
                 try:
                     inner = _chunk_records(record)
                 except CRCValidationError as err:
@@ -196,6 +267,12 @@ class LogReader:
                     continue
                 for item in inner:
                     if type(item) is tuple:
+                        if item[1] > _MAX_TIME:
+                            self._fail(f"message {self._next_index} has a log time past the year 2262 "
+                                       f"({item[1]} ns)", here, lost=1)
+                            self._next_index += 1
+                            self._channel_counts[item[0]] = self._channel_counts.get(item[0], 0) + 1
+                            continue
                         m = self._message(item[0], item[1], item[2], here)
                         if m is not None:
                             yield m
@@ -211,12 +288,162 @@ class LogReader:
                 self._channel_counts[record.channel_id] = self._channel_counts.get(record.channel_id, 0) + n
                 self.report.lost_messages += n
             elif isinstance(record, DataEnd):
+                data_end_at = here
                 if record.data_section_crc not in (0, crc_before):
                     self._fail(f"data section CRC mismatch (expected {record.data_section_crc:#010x}, "
                                f"computed {crc_before:#010x}): the file is corrupted before this point",
                                here)
             elif isinstance(record, Footer):
-                return
+                if data_end_at is None:
+                    self._fail("the log has no DataEnd record before its Footer", here)
+                break
+        self._check_summary(summary)
+
+    # -- the summary section ----------------------------------------------------------------------------
+    def _summary(self, buf: mmap.mmap, size: int) -> "_Summary | None":
+        """The summary section, read from the end of the file; None when there is none or (recover mode)
+        when the end is damaged. Strict mode refuses a missing closing magic, a broken Footer, a summary
+        whose CRC does not match or whose records do not parse."""
+        footer_at = size - len(MAGIC) - 9 - 20
+        if size < len(MAGIC) * 2 + 29 or buf[size - len(MAGIC):] != MAGIC:
+            self._fail("truncated: the file does not end with the MCAP closing magic", max(size - len(MAGIC), 0),
+                       uncountable=True) if not self.recover else None
+            return None
+        opcode, length = _RECORD_HEAD(buf, footer_at)
+        if opcode != Opcode.FOOTER or length != 20:
+            if not self.recover:
+                raise LogError(self.path, "no Footer record before the closing magic", footer_at)
+            return None
+        footer = Footer.read(ReadDataStream(io.BytesIO(buf[footer_at + 9:footer_at + 29])))
+        if footer.summary_start == 0:
+            return _Summary(footer, [])
+        if not (len(MAGIC) < footer.summary_start <= footer_at
+                and (footer.summary_offset_start == 0
+                     or footer.summary_start <= footer.summary_offset_start <= footer_at)):
+            if not self.recover:
+                raise LogError(self.path, f"the Footer points outside the file (summary at "
+                                          f"{footer.summary_start})", footer_at)
+            return None
+        if footer.summary_crc != 0:
+            crc = zlib.crc32(memoryview(buf)[footer.summary_start:footer_at + 9 + 16])
+            if crc != footer.summary_crc:
+                if not self.recover:
+                    raise LogError(self.path, f"summary CRC mismatch (expected {footer.summary_crc:#010x}, "
+                                              f"computed {crc:#010x})", footer.summary_start)
+                return None
+        records: list = []
+        p = footer.summary_start
+        while p < footer_at:
+            opcode, length = _RECORD_HEAD(buf, p) if footer_at - p >= 9 else (0, 0)
+            if opcode not in _KNOWN_OPCODES or p + 9 + length > footer_at:
+                if not self.recover:
+                    raise LogError(self.path, "corrupted summary section (a record runs past the Footer)", p)
+                return None
+            try:
+                record = _summary_record(opcode, buf[p + 9:p + 9 + length])
+            except Exception as err:  # noqa: BLE001 - a summary record that does not parse
+                if not self.recover:
+                    raise LogError(self.path, f"corrupted {_opcode_name(opcode)} record in the summary "
+                                              f"({_why(err)})", p) from None
+                return None
+            if record is not None:
+                records.append(record)
+            p += 9 + length
+        return _Summary(footer, records)
+
+    def _check_summary(self, summary: "_Summary | None") -> None:
+        """Strict mode: the summary agrees with the data section (statistics, schemas, channels)."""
+        if summary is None:
+            return
+        for record in summary.records:
+            if isinstance(record, Statistics):
+                read = self._next_index
+                if read != record.message_count:
+                    if self.recover:
+                        missing = record.message_count - read
+                        if missing > 0 and self.report.lost_unknown:
+                            # The summary counts what a damaged stretch held.
+                            self.report.lost_messages += missing
+                            self._next_index = record.message_count
+                    else:
+                        self._fail(f"the summary counts {record.message_count} messages, the data section "
+                                   f"holds {read}")
+            elif isinstance(record, Channel) and not self.recover:
+                known = self.channels.get(record.id)
+                if known is None or (known.topic, known.schema_id) != (record.topic, record.schema_id):
+                    self._fail(f"the summary's channel {record.id} ({record.topic}) is not the data "
+                               "section's")
+            elif isinstance(record, Schema) and not self.recover:
+                known = self.schemas.get(record.id)
+                if known is None or (known.name, known.data) != (record.name, record.data):
+                    self._fail(f"the summary's schema {record.id} ({record.name}) is not the data section's")
+
+    def _resync(self, buf: mmap.mmap, size: int, at: int, summary: "_Summary | None", problem: str) -> int | None:
+        """Recover mode, at a framing error at ``at``: record it and return the offset of the next chunk
+        that reads (None: nothing readable after it), counting the messages skipped where their indexes
+        say how many."""
+        resume = self._next_chunk(buf, size, at + 1, summary)
+        counted = self._count_skipped(buf, summary, at, resume)
+        self._fail(problem + (f"; resynchronized at the chunk at offset {resume}" if resume is not None
+                              else "; no readable chunk after it"), at,
+                   bytes_lost=(resume if resume is not None else size) - at, uncountable=not counted)
+        return resume
+
+    def _next_chunk(self, buf: mmap.mmap, size: int, start: int, summary: "_Summary | None") -> int | None:
+        """The offset of the first chunk at or after ``start`` that parses and passes its CRC (recover)."""
+        if summary is not None:
+            candidates: Iterator[int] = iter(sorted(r.chunk_start_offset for r in summary.records
+                                                    if isinstance(r, ChunkIndex) and r.chunk_start_offset >= start))
+        else:
+            def scan() -> Iterator[int]:
+                p = start
+                while True:
+                    p = buf.find(b"\x06", p)
+                    if p < 0:
+                        return
+                    yield p
+                    p += 1
+            candidates = scan()
+        for p in candidates:
+            if size - p < 9:
+                return None
+            opcode, length = _RECORD_HEAD(buf, p)
+            if opcode != Opcode.CHUNK or length < 40 or length > size - p - 9:
+                continue
+            try:
+                chunk = _parse(Opcode.CHUNK, buf[p + 9:p + 9 + length])
+                if not isinstance(chunk, Chunk) or chunk.uncompressed_crc == 0:
+                    continue  # without a CRC a random hit cannot be told from a chunk
+                _chunk_records(chunk)
+            except Exception:  # noqa: BLE001 - not a chunk after all
+                continue
+            return p
+        return None
+
+    def _count_skipped(self, buf: mmap.mmap, summary: "_Summary | None", start: int, resume: int | None) -> bool:
+        """Count the messages of the chunks between ``start`` and ``resume`` from their message indexes
+        (the summary's chunk index says where those are), so that later messages keep the indices they
+        have in the intact file. False when a skipped chunk cannot be counted."""
+        if summary is None:
+            return False
+        end = resume if resume is not None else len(buf)
+        skipped = [r for r in summary.records if isinstance(r, ChunkIndex) and start <= r.chunk_start_offset < end]
+        if not skipped and resume is not None:
+            return True
+        for chunk in skipped:
+            for channel_id, at in chunk.message_index_offsets.items():
+                try:
+                    opcode, length = _RECORD_HEAD(buf, at)
+                    if opcode != Opcode.MESSAGE_INDEX:
+                        return False
+                    record = MessageIndex.read(ReadDataStream(io.BytesIO(buf[at + 9:at + 9 + length])))
+                except Exception:  # noqa: BLE001 - the index is damaged too
+                    return False
+                n = len(record.records)
+                self._next_index += n
+                self._channel_counts[channel_id] = self._channel_counts.get(channel_id, 0) + n
+                self.report.lost_messages += n
+        return resume is not None
 
     def _salvage_chunk(self, partial: bytes, offset: int) -> Iterator[LogMessage]:
         try:
@@ -337,6 +564,22 @@ class LogReader:
 
 
 _RECORD_HEAD = struct.Struct("<BQ").unpack_from
+_KNOWN_OPCODES = frozenset(int(o) for o in Opcode)
+_DATA_OPCODES = frozenset({Opcode.MESSAGE, Opcode.CHUNK, Opcode.MESSAGE_INDEX, Opcode.DATA_END})
+# Log times are kept as int64 nanoseconds (numpy, xsd:dateTime): 2^63 - 1 ns is in the year 2262.
+_MAX_TIME = 2**63 - 1
+
+
+@dataclass
+class _Summary:
+    footer: Footer
+    records: list
+
+
+def _summary_record(opcode: int, body: bytes) -> object | None:
+    cls = {Opcode.SCHEMA: Schema, Opcode.CHANNEL: Channel, Opcode.STATISTICS: Statistics,
+           Opcode.CHUNK_INDEX: ChunkIndex}.get(opcode)
+    return cls.read(ReadDataStream(io.BytesIO(body))) if cls is not None else None
 _MESSAGE_HEAD = struct.Struct("<HIQQ").unpack_from  # channel id, sequence, log time, publish time
 
 

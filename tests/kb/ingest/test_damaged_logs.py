@@ -1,0 +1,173 @@
+"""Damaged logs, made from logs written by the real mcap writer: strict ingest refuses every damage that the
+official ``mcap`` reader detects (and more: opcodes, the Footer's place, the closing magic), with one line
+and the store untouched; --recover resynchronizes after the damage, keeps the log's identity and the
+identities of the messages that survive."""
+from __future__ import annotations
+
+import struct
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+
+from kb.ingest import IngestOptions, LogError, LogReader, ingest
+from kb.ingest.testing import LogWriter, store_snapshot, write_patrol_log
+
+CHUNK, FOOTER = 0x06, 0x02
+DETECTION = "https://w3id.org/tidykb/id/detection/"
+
+
+def records(data: bytes) -> list[tuple[int, int, int]]:
+    """(offset, opcode, length) of each top-level record, read the plain way."""
+    pos, out = 8, []
+    while pos + 9 <= len(data) - 8:
+        opcode, length = struct.unpack_from("<BQ", data, pos)
+        out.append((pos, opcode, length))
+        if opcode == FOOTER:
+            break
+        pos += 9 + length
+    return out
+
+
+@pytest.fixture
+def log(tmp_path: Path, objects) -> Path:
+    path = tmp_path / "patrol.mcap"
+    write_patrol_log(path, objects, chunk_size=4096)
+    return path
+
+
+def chunks(data: bytes) -> list[tuple[int, int, int]]:
+    return [r for r in records(data) if r[1] == CHUNK]
+
+
+def official_reader_accepts(path: Path) -> bool:
+    """The official mcap reader (CRCs validated): every record, then every message through the summary."""
+    try:
+        with open(path, "rb") as fh:
+            reader = make_reader(fh, validate_crcs=True)
+            for _ in reader.iter_messages():
+                pass
+            reader.get_summary()
+        from mcap.stream_reader import StreamReader
+
+        with open(path, "rb") as fh:
+            for _ in StreamReader(fh, validate_crcs=True).records:
+                pass
+    except Exception:  # noqa: BLE001 - any error of the official reader is a detection
+        return False
+    return True
+
+
+def damaged_variants(data: bytes) -> dict[str, bytes]:
+    cs = chunks(data)
+    (c0, _, l0), (c1, _, l1) = cs[0], cs[1]
+    out = {}
+    flip = bytearray(data)
+    flip[c1] = FOOTER  # the issue's case: a chunk's opcode turned into a Footer
+    out["chunk opcode -> Footer"] = bytes(flip)
+    unknown = bytearray(data)
+    unknown[c1] = 0x7F
+    out["chunk opcode -> unknown"] = bytes(unknown)
+    private = bytearray(data)
+    private[c1] = 0x86
+    out["chunk opcode -> private range"] = bytes(private)
+    out["no closing magic"] = data[:-8]
+    zero = bytearray(data)
+    zero[c1 + 1:c1 + 9] = b"\0" * 8
+    out["zeroed chunk length"] = bytes(zero)
+    body = bytearray(data)
+    body[c1 + 9 + l1 - 7] ^= 0x55
+    out["byte flipped in a chunk"] = bytes(body)
+    footer_at = len(data) - 8 - 29
+    summary_start = struct.unpack_from("<Q", data, footer_at + 9)[0]
+    summ = bytearray(data)
+    summ[summary_start + 20] ^= 0x01
+    out["byte flipped in the summary"] = bytes(summ)
+    out["trailing garbage"] = data + b"\0" * 16
+    for cut in (len(data) // 7, len(data) // 2, len(data) - 20):
+        out[f"truncated at {cut}"] = data[:cut]
+    return out
+
+
+def test_strict_ingest_refuses_every_damage_the_official_reader_detects_and_more(kb_store, log, tmp_path):
+    assert official_reader_accepts(log)
+    assert sum(1 for _ in LogReader(log)) > 0
+    before = store_snapshot(kb_store)
+    missed_by_official = []
+    for name, data in damaged_variants(log.read_bytes()).items():
+        path = tmp_path / "damaged.mcap"
+        path.write_bytes(data)
+        if official_reader_accepts(path):
+            missed_by_official.append(name)
+        with pytest.raises(LogError) as info:
+            ingest(kb_store, path)
+        message = str(info.value)
+        assert "\n" not in message and message.startswith(f"{path}: ") and len(message) < 400, (name, message)
+        assert store_snapshot(kb_store) == before, name
+    # Ours is stricter where the official reader skips what it does not know.
+    assert "chunk opcode -> unknown" in missed_by_official or "chunk opcode -> private range" in missed_by_official
+
+
+def test_a_chunk_turned_into_a_footer_is_refused_not_read_as_an_empty_log(kb_store, log, tmp_path):
+    data = bytearray(log.read_bytes())
+    data[chunks(bytes(data))[0][0]] = FOOTER
+    path = tmp_path / "footer.mcap"
+    path.write_bytes(bytes(data))
+    with pytest.raises(LogError, match="Footer record .* before the end of the file"):
+        ingest(kb_store, path)
+
+
+def test_recover_resynchronizes_after_a_zeroed_length_and_keeps_identities(kb_store, log, tmp_path):
+    full = ingest(kb_store, log)
+    full_ids = {q.subject.value for q in kb_store.quads() if q.subject.value.startswith(DETECTION)}
+    data = bytearray(log.read_bytes())
+    c1 = chunks(bytes(data))[1][0]
+    data[c1 + 1:c1 + 9] = b"\0" * 8
+    damaged = tmp_path / "copy" / log.name
+    damaged.parent.mkdir()
+    damaged.write_bytes(bytes(data))
+    report = ingest(kb_store, damaged, IngestOptions(recover=True))
+    assert report.log_id == full.log_id  # the same log, damaged
+    assert report.data_lost and not report.read.lost_unknown
+    assert report.read.messages + report.read.lost_messages == full.read.messages
+    # Far more than what comes before the damage survives: every chunk after it.
+    assert report.placed > full.placed * 0.8
+    kept = {q.subject.value for q in kb_store.quads() if q.subject.value.startswith(DETECTION)}
+    assert kept < full_ids and len(kept) == report.placed
+    assert len([g for g in kb_store.graphs() if "episodic" in g.value]) == 1
+    # A clean ingest of the intact file afterwards replaces the salvage: still one graph.
+    ingest(kb_store, log)
+    assert len([g for g in kb_store.graphs() if "episodic" in g.value]) == 1
+    assert {q.subject.value for q in kb_store.quads() if q.subject.value.startswith(DETECTION)} == full_ids
+
+
+def test_losing_the_first_chunk_keeps_the_log_identity_and_its_channels(kb_store, log, tmp_path):
+    """The first chunk declares the channels; the summary repeats them, so later messages still count."""
+    full = ingest(kb_store, log)
+    data = bytearray(log.read_bytes())
+    c0, _, l0 = chunks(bytes(data))[0]
+    data[c0 + 9 + l0 - 7] ^= 0x55  # its CRC no longer matches
+    damaged = tmp_path / "copy" / log.name
+    damaged.parent.mkdir()
+    damaged.write_bytes(bytes(data))
+    report = ingest(kb_store, damaged, IngestOptions(recover=True))
+    assert report.log_id == full.log_id
+    # Every later message is read (its channel comes from the summary); only the first chunk's are lost,
+    # counted by its message indexes. (Its static transforms are lost with it, so nothing is placed.)
+    assert not any("never declares" in line for line in report.read.problems), report.read.problems
+    assert report.read.messages + report.read.lost_messages == full.read.messages
+    assert report.read.messages > full.read.messages * 0.8 and not report.read.lost_unknown
+    assert len([g for g in kb_store.graphs() if "episodic" in g.value]) == 1
+
+
+def test_a_log_time_of_2_to_the_63_is_refused_or_dropped_not_a_traceback(kb_store, tmp_path, objects):
+    path = tmp_path / "future.mcap"
+
+    def plant(log: LogWriter, t0: int) -> None:
+        log.write_raw("/episode", "std_msgs/String", b"\0\1\0\0\5\0\0\0late\0", 2**63)
+
+    write_patrol_log(path, objects, extra=plant)
+    with pytest.raises(LogError, match="2262"):
+        ingest(kb_store, path)
+    report = ingest(kb_store, path, IngestOptions(recover=True))
+    assert report.data_lost and report.placed > 0

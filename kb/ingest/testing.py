@@ -268,6 +268,21 @@ def _draw_sphere(image: np.ndarray, K: tuple[float, float, float, float], center
     image[:] = np.where(hit & (s > 0) & (s < image), s, image)
 
 
+def top_level_records(data: bytes) -> list[tuple[int, int, int]]:
+    """(offset, opcode, length) of each top-level record of an MCAP file, up to its Footer, read the plain
+    way (no checks): where tests aim their damage."""
+    import struct
+
+    pos, out = 8, []
+    while pos + 9 <= len(data) - 8:
+        opcode, length = struct.unpack_from("<BQ", data, pos)
+        out.append((pos, opcode, length))
+        if opcode == 0x02:  # Footer
+            break
+        pos += 9 + length
+    return out
+
+
 def store_snapshot(store) -> "Dataset":
     """A store's content, canonicalised: equal snapshots mean isomorphic datasets."""
     from pyoxigraph import CanonicalizationAlgorithm, Dataset

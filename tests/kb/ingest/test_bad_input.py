@@ -8,21 +8,10 @@ from pathlib import Path
 import pytest
 
 from kb.ingest import IngestOptions, LogError, ingest
-from kb.ingest.testing import write_patrol_log
+from kb.ingest.testing import top_level_records, write_patrol_log
 from kb.ingest.testing import store_snapshot as snapshot
 
 CHUNK = 0x06
-
-
-def _records(path: Path) -> list[tuple[int, int, int]]:
-    """(offset, opcode, length) of each top-level record, read the plain way."""
-    data = path.read_bytes()
-    pos, out = 8, []
-    while pos + 9 <= len(data) - 8:
-        opcode, length = struct.unpack_from("<BQ", data, pos)
-        out.append((pos, opcode, length))
-        pos += 9 + length
-    return out
 
 
 @pytest.fixture
@@ -74,7 +63,7 @@ def test_truncated_file(populated, good_log, tmp_path):
 
 
 def test_corrupted_chunk(populated, good_log, tmp_path):
-    chunks = [r for r in _records(good_log) if r[1] == CHUNK]
+    chunks = [r for r in top_level_records(good_log.read_bytes()) if r[1] == CHUNK]
     assert len(chunks) > 3
     offset, _, length = chunks[2]
     data = bytearray(good_log.read_bytes())
@@ -141,7 +130,7 @@ def test_recover_corrupted_chunk_keeps_later_messages_and_their_indices(populate
     full = ingest(populated, good_log)
     full_ids = {q.subject.value for q in populated.quads() if q.subject.value.startswith(
         "https://w3id.org/tidykb/id/detection/good-")}
-    chunks = [r for r in _records(good_log) if r[1] == CHUNK]
+    chunks = [r for r in top_level_records(good_log.read_bytes()) if r[1] == CHUNK]
     offset, _, length = chunks[2]
     data = bytearray(good_log.read_bytes())
     data[offset + 9 + length - 5] ^= 0xFF

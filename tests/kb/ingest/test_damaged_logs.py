@@ -11,22 +11,10 @@ import pytest
 from mcap.reader import make_reader
 
 from kb.ingest import IngestOptions, LogError, LogReader, ingest
-from kb.ingest.testing import LogWriter, store_snapshot, write_patrol_log
+from kb.ingest.testing import LogWriter, store_snapshot, top_level_records, write_patrol_log
 
 CHUNK, FOOTER = 0x06, 0x02
 DETECTION = "https://w3id.org/tidykb/id/detection/"
-
-
-def records(data: bytes) -> list[tuple[int, int, int]]:
-    """(offset, opcode, length) of each top-level record, read the plain way."""
-    pos, out = 8, []
-    while pos + 9 <= len(data) - 8:
-        opcode, length = struct.unpack_from("<BQ", data, pos)
-        out.append((pos, opcode, length))
-        if opcode == FOOTER:
-            break
-        pos += 9 + length
-    return out
 
 
 @pytest.fixture
@@ -37,7 +25,7 @@ def log(tmp_path: Path, objects) -> Path:
 
 
 def chunks(data: bytes) -> list[tuple[int, int, int]]:
-    return [r for r in records(data) if r[1] == CHUNK]
+    return [r for r in top_level_records(data) if r[1] == CHUNK]
 
 
 def official_reader_accepts(path: Path) -> bool:

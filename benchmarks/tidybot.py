@@ -2,15 +2,26 @@
 """TidyBot-style benchmark: place each scenario's unseen objects from its seen examples.
 
 Score: per scenario, the share of unseen objects put in the right receptacle (first answer counts),
-averaged over scenarios. Prints ours beside a commonsense-only and a nearest-example baseline; the
-last line is ``accuracy: 0.NNN`` (ours). The resolver sees only the receptacles and the seen
-placements: the annotator notes and tags are used for the per-tag report alone.
+averaged over scenarios. The resolver sees only the receptacles and the seen placements: the annotator
+notes and tags are used for the per-tag report alone. Prints, for the shipped settings
+(``reasoner.tidybot.DEFAULT``):
+
+- the development split, beside a commonsense-only and a nearest-example baseline, per tag;
+- leave-one-scenario-out on the development split: for each scenario, the settings of the grid
+  (``reasoner.tidybot.GRID``) that score best on the other 23 answer it;
+- cross-validation on homes generated from Housekeep (``benchmarks/scenarios/housekeep.yml``, made by
+  scripts/generate_housekeep_scenarios.py): per fold, the settings best on the other folds answer the
+  fold, with the fold's objects hidden from the commonsense priors (``lexicon.held_out``);
+- the time to answer a scenario (mean, warm caches; and the first, cold).
+
+The last line is ``accuracy: 0.NNN`` (the shipped settings on the development split).
 """
 from __future__ import annotations
 
 import argparse
 import sys
-from collections import defaultdict
+import time
+from collections import Counter, defaultdict
 from pathlib import Path
 
 import yaml
@@ -22,11 +33,14 @@ if str(ROOT) not in sys.path:
 from reasoner import lexicon, tidybot  # noqa: E402
 
 DEFAULT_SCENARIOS = ROOT.parent / "shared/data/tidybot/dev_scenarios.yml"
+HOUSEKEEP_SCENARIOS = ROOT / "benchmarks/scenarios/housekeep.yml"
 
 
 def load_scenarios(path: Path) -> list[dict]:
     with path.open(encoding="utf-8") as f:
         scenarios = yaml.safe_load(f)
+    if isinstance(scenarios, dict) and isinstance(scenarios.get("scenarios"), list):
+        scenarios = scenarios["scenarios"]  # a generated file: provenance, then the scenarios
     if not isinstance(scenarios, list):
         raise ValueError(f"{path}: expected a list of scenarios")
     return scenarios
@@ -36,31 +50,105 @@ def _share(predicted: list[str], truth: dict[str, str], objects: list[str]) -> f
     return sum(p == truth[o] for p, o in zip(predicted, objects)) / len(objects) if objects else 1.0
 
 
-def evaluate(scenarios: list[dict]) -> dict[str, list[float]]:
-    """Per-scenario accuracy for each method."""
-    scores: dict[str, list[float]] = defaultdict(list)
+def _parts(s: dict) -> tuple[list[str], list[tuple[str, str]], list[str], dict[str, str]]:
+    return (list(s["receptacles"]), [tuple(p) for p in s["seen_placements"]], list(s["unseen_objects"]),
+            {o: r for o, r in s["unseen_placements"]})
+
+
+def _prefetch(scenarios: list[dict]) -> None:
     lexicon.prefetch(
         [n for s in scenarios for n in [*s["receptacles"], *s["unseen_objects"], *(o for o, _ in s["seen_placements"])]]
     )
+
+
+def evaluate(scenarios: list[dict], settings: tidybot.Settings = tidybot.DEFAULT) -> dict[str, list[float]]:
+    """Per-scenario accuracy for each method."""
+    scores: dict[str, list[float]] = defaultdict(list)
+    _prefetch(scenarios)
     for s in scenarios:
-        receptacles = list(s["receptacles"])
-        seen = [tuple(p) for p in s["seen_placements"]]
-        unseen = list(s["unseen_objects"])
-        truth = {o: r for o, r in s["unseen_placements"]}
-        ours = [p.receptacle for p in tidybot.resolve(receptacles, seen, unseen)]
+        receptacles, seen, unseen, truth = _parts(s)
+        ours = [p.receptacle for p in tidybot.resolve(receptacles, seen, unseen, settings)]
         scores["ours"].append(_share(ours, truth, unseen))
         scores["commonsense"].append(_share(tidybot.resolve_commonsense_only(receptacles, unseen), truth, unseen))
         scores["nearest"].append(_share(tidybot.resolve_nearest_example(seen, unseen, receptacles), truth, unseen))
     return scores
 
 
+def grid_scores(scenarios: list[dict], grid: list[tidybot.Settings]) -> list[list[float]]:
+    """acc[g][i]: settings g on scenario i (a generated scenario's fold hidden from the priors)."""
+    _prefetch(scenarios)
+    out = [[0.0] * len(scenarios) for _ in grid]
+    by_fold: dict[object, list[int]] = defaultdict(list)
+    for i, s in enumerate(scenarios):
+        by_fold[s.get("fold")].append(i)
+    for fold, idx in by_fold.items():
+        hidden = [o for i in idx for o, _ in [*scenarios[i]["seen_placements"], *scenarios[i]["unseen_placements"]]]
+        with lexicon.held_out(hidden if fold is not None else []):
+            for i in idx:
+                receptacles, seen, unseen, truth = _parts(scenarios[i])
+                for g, settings in enumerate(grid):
+                    placed = [p.receptacle for p in tidybot.resolve(receptacles, seen, unseen, settings)]
+                    out[g][i] = _share(placed, truth, unseen)
+    return out
+
+
+def _best(acc: list[list[float]], train: list[int], grid: list[tidybot.Settings]) -> int:
+    """The settings best on these scenarios; ties go to the shipped settings, then to the grid's order."""
+    means = [sum(a[i] for i in train) / len(train) for a in acc]
+    top = max(means)
+    tied = [g for g, m in enumerate(means) if m >= top - 1e-12]
+    return next((g for g in tied if grid[g] == tidybot.DEFAULT), tied[0])
+
+
+def leave_one_out(acc: list[list[float]], grid: list[tidybot.Settings]) -> tuple[float, Counter]:
+    n = len(acc[0])
+    picks: Counter = Counter()
+    total = 0.0
+    for i in range(n):
+        g = _best(acc, [j for j in range(n) if j != i], grid)
+        picks[g] += 1
+        total += acc[g][i]
+    return total / n, picks
+
+
+def cross_validate(acc: list[list[float]], folds: list[object], grid: list[tidybot.Settings]) -> tuple[float, Counter]:
+    picks: Counter = Counter()
+    total = 0.0
+    for f in sorted(set(folds), key=str):
+        test = [i for i, x in enumerate(folds) if x == f]
+        g = _best(acc, [i for i, x in enumerate(folds) if x != f], grid)
+        picks[g] += 1
+        total += sum(acc[g][i] for i in test)
+    return total / len(folds), picks
+
+
+def time_per_scenario(scenarios: list[dict], repeats: int = 3) -> tuple[float, float]:
+    """(first scenario, cold caches; mean per scenario over warm repeats), in ms."""
+    rule_cache = tidybot.rule_induction.concepts
+    rule_cache.cache_clear()
+    receptacles, seen, unseen, _ = _parts(scenarios[0])
+    t0 = time.perf_counter()
+    tidybot.resolve(receptacles, seen, unseen)
+    cold = 1000 * (time.perf_counter() - t0)
+    t0 = time.perf_counter()
+    for _ in range(repeats):
+        for s in scenarios:
+            receptacles, seen, unseen, _ = _parts(s)
+            tidybot.resolve(receptacles, seen, unseen)
+    return cold, 1000 * (time.perf_counter() - t0) / (repeats * len(scenarios))
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenarios", type=Path, default=DEFAULT_SCENARIOS, help="scenario YAML (default: the dev split)")
-    parser.add_argument("--by-tag", action="store_true", help="also print accuracy per scenario tag")
+    parser.add_argument("--housekeep", type=Path, default=HOUSEKEEP_SCENARIOS,
+                        help="Housekeep-generated scenarios for cross-validation ('' to skip)")
+    parser.add_argument("--by-tag", action="store_true", help="(kept for old scripts: the per-tag table is always printed)")
+    parser.add_argument("--grid", action="store_true", help="also print every grid setting's scores")
     args = parser.parse_args(argv)
     try:
         scenarios = load_scenarios(args.scenarios)
+        housekeep = load_scenarios(args.housekeep) if str(args.housekeep) and args.housekeep.is_file() else []
     except (OSError, ValueError, yaml.YAMLError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -70,16 +158,39 @@ def main(argv: list[str] | None = None) -> int:
         print("warning: WordNet (Debian wordnet-base) not found; no hypernyms", file=sys.stderr)
     scores = evaluate(scenarios)
     mean = {k: sum(v) / len(v) if v else 0.0 for k, v in scores.items()}
-    print(f"scenarios: {len(scenarios)}  ({args.scenarios.name})")
+    print(f"scenarios: {len(scenarios)}  ({args.scenarios.name}); settings: {tidybot.DEFAULT.label()}")
     print(f"commonsense-only baseline: {mean['commonsense']:.3f}")
     print(f"nearest-example baseline:  {mean['nearest']:.3f}")
-    if args.by_tag:
-        by_tag: dict[str, list[float]] = defaultdict(list)
-        for s, acc in zip(scenarios, scores["ours"]):
-            for tag in s.get("tags", []):
-                by_tag[tag].append(acc)
-        for tag in sorted(by_tag):
-            print(f"  ours on '{tag}' ({len(by_tag[tag])}): {sum(by_tag[tag]) / len(by_tag[tag]):.3f}")
+    by_tag: dict[str, list[float]] = defaultdict(list)
+    for s, acc in zip(scenarios, scores["ours"]):
+        for tag in s.get("tags", []):
+            by_tag[tag].append(acc)
+    for tag in sorted(by_tag):
+        print(f"  ours on '{tag}' ({len(by_tag[tag])}): {sum(by_tag[tag]) / len(by_tag[tag]):.3f}")
+    grid = list(tidybot.GRID)
+    if len(scenarios) > 1:
+        acc = grid_scores(scenarios, grid)
+        loso, picks = leave_one_out(acc, grid)
+        print(f"leave-one-scenario-out ({len(scenarios)} folds, settings chosen on the rest): {loso:.3f}"
+              f"  (chose: {', '.join(f'{grid[g].label()} x{n}' for g, n in picks.most_common())})")
+        if args.grid:
+            for g, settings in enumerate(grid):
+                print(f"    dev, {settings.label()}: {sum(acc[g]) / len(acc[g]):.3f}")
+    if housekeep:
+        hk = grid_scores(housekeep, grid)
+        folds = [s.get("fold") for s in housekeep]
+        cv, picks = cross_validate(hk, folds, grid)
+        shipped = hk[grid.index(tidybot.DEFAULT)]
+        print(f"housekeep cross-validation ({len(housekeep)} scenarios, {len(set(folds))} folds, fold objects hidden "
+              f"from the priors): {cv:.3f}; shipped settings {sum(shipped) / len(shipped):.3f}"
+              f"  (chose: {', '.join(f'{grid[g].label()} x{n}' for g, n in picks.most_common())})")
+        hk_cs = grid_scores(housekeep, [tidybot.Settings(rule_weight=0.0)])
+        print(f"  housekeep, similarity and commonsense without rules: {sum(hk_cs[0]) / len(hk_cs[0]):.3f}")
+        if args.grid:
+            for g, settings in enumerate(grid):
+                print(f"    housekeep, {settings.label()}: {sum(hk[g]) / len(hk[g]):.3f}")
+    cold, warm = time_per_scenario(scenarios)
+    print(f"time per scenario: {warm:.1f} ms (mean over the split, warm); first scenario {cold:.1f} ms (cold)")
     print(f"accuracy: {mean['ours']:.3f}")
     return 0
 

@@ -14,9 +14,11 @@ resolver still runs (worse) on a bare install.
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
+from collections.abc import Iterable, Iterator
 from functools import lru_cache
 from pathlib import Path
 from typing import Sequence
@@ -250,6 +252,22 @@ def housekeep_priors() -> dict:
         return json.load(f)
 
 
+_HELD_OUT: frozenset[str] = frozenset()
+
+
+@contextlib.contextmanager
+def held_out(names: Iterable[str]) -> Iterator[None]:
+    """Hide these Housekeep objects from :func:`commonsense_prior` (cross-validation on Housekeep-made homes:
+    a fold's objects must not find their own judgements)."""
+    global _HELD_OUT
+    before = _HELD_OUT
+    _HELD_OUT = before | {n.replace(" ", "_") for n in names}
+    try:
+        yield
+    finally:
+        _HELD_OUT = before
+
+
 def commonsense_prior(objects: Sequence[str], classes: Sequence[str | None], k: int = 3) -> np.ndarray:
     """Housekeep strength of each object (row) on each furniture class (column; None -> 0).
 
@@ -257,7 +275,7 @@ def commonsense_prior(objects: Sequence[str], classes: Sequence[str | None], k: 
     averaged, weighted by similarity.
     """
     priors = housekeep_priors()["placements"]
-    hk_names = sorted(priors)
+    hk_names = sorted(n for n in priors if n not in _HELD_OUT)
     sim = embed([normalise(o) for o in objects]) @ embed([n.replace("_", " ") for n in hk_names]).T
     out = np.zeros((len(objects), len(classes)), dtype=np.float64)
     for row in range(len(objects)):

@@ -12,6 +12,12 @@ The score of receptacle r for object u combines
 
 weighted by how strong the local evidence is: when u is close to some seen example, the local term
 dominates; when nothing seen resembles u, commonsense fills in.
+
+On top of both, the home's examples are first summarized into rules (reasoner.rule_induction: per
+receptacle, the WordNet categories, modifiers and name words that cover its examples and no other
+receptacle's); a receptacle whose rule covers u gains ``rule_weight x`` the rule's strength. The
+weights are a :class:`Settings`; the defaults were chosen by cross-validation (benchmarks/tidybot.py),
+never on single development scenarios.
 """
 from __future__ import annotations
 
@@ -20,12 +26,34 @@ from typing import Sequence
 
 import numpy as np
 
-from reasoner import lexicon
+from reasoner import lexicon, rule_induction
+from reasoner.rule_induction import Rule
 
 # Fixed by hand from what the terms mean, not fitted per scenario (the scenarios are a dev split).
 LOCAL_MEAN_SHARE = 0.25  # weight of the mean similarity beside the max, within a receptacle
 COMMONSENSE_WEIGHT = 0.15  # Housekeep prior, at full strength when no local evidence resembles u
 NAME_FIT_WEIGHT = 0.15  # object name vs receptacle name
+
+
+@dataclass(frozen=True)
+class Settings:
+    """The design choices that cross-validation compares (benchmarks/tidybot.py --grid)."""
+
+    rule_weight: float = 0.5  # a covering rule's strength (about 1) against the similarity score (0.3 .. 1)
+    senses: int = 1  # WordNet senses of a head noun that give categories
+    min_cover: int = rule_induction.MIN_COVER  # examples a rule must cover to count
+
+    def label(self) -> str:
+        if not self.rule_weight:
+            return "no rules"
+        return f"rules x{self.rule_weight:g}, {self.senses} sense{'s' if self.senses > 1 else ''}, " \
+               f"cover >= {self.min_cover}"
+
+
+DEFAULT = Settings()
+#: The settings that cross-validation chooses among (the shipped ones included).
+GRID: tuple[Settings, ...] = (Settings(rule_weight=0.0),) + tuple(
+    Settings(rule_weight=w, senses=n, min_cover=c) for w in (0.25, 0.5, 1.0) for n in (1, 2) for c in (1, 2))
 
 
 @dataclass(frozen=True)
@@ -35,6 +63,7 @@ class Placement:
     score: float
     scores: dict[str, float] = field(default_factory=dict)  # every receptacle's score, for explanations
     nearest_example: str | None = None
+    rule: Rule | None = None  # the induced rule that covers the object on the chosen receptacle, if any
 
 
 def _local_scores(unseen: Sequence[str], receptacles: Sequence[str], seen: Sequence[tuple[str, str]]) -> tuple[np.ndarray, np.ndarray, list[str]]:
@@ -66,8 +95,9 @@ def resolve(
     receptacles: Sequence[str],
     seen_placements: Sequence[tuple[str, str]],
     unseen_objects: Sequence[str],
+    settings: Settings = DEFAULT,
 ) -> list[Placement]:
-    """Choose a receptacle for each unseen object from local examples and commonsense."""
+    """Choose a receptacle for each unseen object: induced rules, then similarity to the examples, then commonsense."""
     receptacles = list(receptacles)
     seen = [(o, r) for o, r in seen_placements if r in receptacles]
     if not unseen_objects:
@@ -77,6 +107,15 @@ def resolve(
     # Evidence strength in [0, 1]: cosine 0.3 is "unrelated" for MiniLM names, 0.8 "same kind".
     evidence = np.clip((best_sim - 0.3) / 0.5, 0.0, 1.0)[:, None]
     total = np.nan_to_num(local, nan=0.0) + (1.0 - evidence) * common
+    rules = rule_induction.induce(seen, receptacles, senses=settings.senses,
+                                  min_cover=settings.min_cover) if settings.rule_weight else {}
+    covering: list[list[Rule | None]] = []
+    for row, obj in enumerate(unseen_objects):
+        per = [rule_induction.best_rule(obj, rules.get(r, ()), senses=settings.senses) for r in receptacles]
+        covering.append(per)
+        for col, rule in enumerate(per):
+            if rule is not None:
+                total[row, col] += settings.rule_weight * rule.strength()
     out = []
     for row, obj in enumerate(unseen_objects):
         col = int(np.argmax(total[row]))
@@ -87,6 +126,7 @@ def resolve(
                 score=float(total[row, col]),
                 scores={r: float(total[row, c]) for c, r in enumerate(receptacles)},
                 nearest_example=nearest[row] or None,
+                rule=covering[row][col],
             )
         )
     return out

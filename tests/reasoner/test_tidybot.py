@@ -79,7 +79,7 @@ def test_benchmark_last_line_on_any_scenario_file(tmp_path: Path, bench, capsys)
     }
     path = tmp_path / "one.yml"
     path.write_text(yaml.safe_dump([scenario]))
-    assert bench.main(["--scenarios", str(path)]) == 0
+    assert bench.main(["--scenarios", str(path), "--housekeep", ""]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
     assert re.fullmatch(r"accuracy: [01]\.\d{3}", lines[-1])
     assert any(l.startswith("commonsense-only baseline:") for l in lines)

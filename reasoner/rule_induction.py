@@ -1,0 +1,220 @@
+"""Summarize a home's examples into rules, then place unseen objects by them (TidyBot's insight, no LLM).
+
+The examples are (object name, receptacle) pairs. Every name has *concepts*, the evidence of what it is:
+
+- ``category``: the WordNet hypernyms of its head noun, all the way up ("peach" -> edible fruit, produce,
+  food, ...), each with its depth below WordNet's root (deeper: more specific);
+- ``attribute``: the WordNet hypernyms of its modifier ("stainless steel fork" -> alloy, metal, material);
+- ``word``: the words of the name ("canned pears" -> canned, pear), for what WordNet lacks (brands, "stock").
+
+For each receptacle the rules are the concepts that cover some of its examples and none of the other
+receptacles' examples (the consistent hypotheses); a rule's ``coverage`` is the share of the receptacle's
+examples it covers. The receptacle's *summary* is the most specific of its rules of the largest coverage
+("edible fruit" for banana and apple beside toys): the least general generalization of its examples.
+
+A rule counts only when it generalizes: it covers at least ``min_cover`` of the receptacle's examples
+(all of them when it has fewer). A concept that one example has and the others lack is no summary of
+the receptacle; with two examples a receptacle, one shared concept is.
+
+An unseen object matches a receptacle by the best of that receptacle's rules that the object has; a rule's
+strength is its coverage times its *informativeness*, ``log(N / n_c) / log(N)`` for a concept that ``n_c``
+of ``N`` reference names have (the Housekeep objects and the COCO classes, in reasoner/data): "artifact"
+is true of most household things and says little, "edible fruit" or the word "plastic" says much.
+Objects that no rule covers are left to similarity and commonsense (reasoner.tidybot).
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import lru_cache
+
+from reasoner import lexicon
+
+#: Examples a rule must cover to count (or all of the receptacle's, when it has fewer).
+MIN_COVER = 2
+#: WordNet depth treated as fully specific; a name's own word counts as this deep.
+FULL_DEPTH = 12
+#: Concepts this near WordNet's root explain nothing ("entity", "physical entity", "object", "whole").
+MIN_DEPTH = 4
+#: WordNet senses of a name's head noun (and of its modifier) that count: the most frequent ones.
+SENSES = 1
+_STOPWORDS = frozenset({"a", "an", "and", "of", "the", "with", "for", "in", "on", "to", "set", "pack", "bag", "box",
+                        "case", "jar", "can", "bottle", "piece", "slice"})
+
+
+@dataclass(frozen=True)
+class Concept:
+    key: str
+    label: str
+    kind: str  # "category", "attribute" or "word"
+    depth: int
+
+    @property
+    def informativeness(self) -> float:
+        """log(N / n) / log(N) for a concept n of the N reference names have (1: none has it)."""
+        counts, n = _reference_counts()
+        return math.log((n + 1) / (counts.get(self.key, 0) + 1)) / math.log(n + 1)
+
+    def describe(self) -> str:
+        if self.kind == "category":
+            return f"a kind of {self.label} (WordNet)"
+        if self.kind == "attribute":
+            return f"{self.label} (WordNet, of its modifier)"
+        return f"'{self.label}' in its name"
+
+
+@dataclass(frozen=True)
+class Rule:
+    """What goes in a receptacle: a concept, the examples it covers, and how well it explains them."""
+
+    receptacle: str
+    concept: Concept
+    covers: tuple[str, ...]
+    examples: int  # the receptacle's examples in all
+
+    @property
+    def coverage(self) -> float:
+        return len(self.covers) / self.examples
+
+    @property
+    def confidence(self) -> float:
+        """Laplace-smoothed share of covered examples: 2 of 2 -> 0.75, 3 of 3 -> 0.8, 1 of 2 -> 0.5."""
+        return (len(self.covers) + 1) / (self.examples + 2)
+
+    def strength(self) -> float:
+        return self.coverage * self.concept.informativeness
+
+    def describe(self) -> str:
+        return (f"{self.receptacle}: {self.concept.describe()} (covers {', '.join(self.covers)}; "
+                f"{len(self.covers)} of {self.examples} examples, none elsewhere)")
+
+
+_DEPTHS: dict[int, int] = {}
+
+
+def _depth(offset: int) -> int:
+    """Shortest number of hypernym steps from WordNet's root to this synset."""
+    memo = _DEPTHS
+    if offset in memo:
+        return memo[offset]
+    wn = lexicon._wordnet()
+    assert wn is not None
+    memo[offset] = 0  # guards a cycle (WordNet has none among nouns, but a bad file must not recurse forever)
+    _, hypernyms = wn.synset(offset)
+    memo[offset] = 1 + min(_depth(h) for h in hypernyms) if hypernyms else 0
+    return memo[offset]
+
+
+def _ancestors(offset: int) -> dict[int, int]:
+    """The synset and all its hypernyms (every path), with their depths below the root."""
+    wn = lexicon._wordnet()
+    assert wn is not None
+    out: dict[int, int] = {}
+    stack = [offset]
+    while stack:
+        o = stack.pop()
+        if o in out:
+            continue
+        out[o] = _depth(o)
+        stack.extend(wn.synset(o)[1])
+    return out
+
+
+def _split(words: list[str], senses: int = 1) -> tuple[list[str], list[int]]:
+    """(modifier words, head senses) for the longest WordNet noun phrase that ends the name."""
+    wn = lexicon._wordnet()
+    if wn is None:
+        return words, []
+    for i in range(len(words)):
+        for form in lexicon._noun_forms("_".join(words[i:])):
+            found = wn.senses(form)
+            if found:
+                return words[:i], found[:senses]
+    return words, []
+
+
+def _singular(word: str) -> str:
+    """The first of the word's noun forms that WordNet knows ('pears' -> pear, 'dress' stays), else the word."""
+    wn = lexicon._wordnet()
+    for form in lexicon._noun_forms(word):
+        if wn is not None and wn.senses(form):
+            return form
+    return word
+
+
+@lru_cache(maxsize=16384)
+def concepts(name: str, senses: int = SENSES) -> frozenset[Concept]:
+    """Everything the lexicon says this name is (see the module docstring)."""
+    words = lexicon.tokens(lexicon.normalise(name))
+    out: set[Concept] = set()
+    for w in words:
+        if len(w) >= 3 and w not in _STOPWORDS and not w.isdigit():
+            singular = _singular(w)
+            out.add(Concept(f"word:{singular}", singular, "word", FULL_DEPTH))
+    wn = lexicon._wordnet()
+    if wn is None:
+        return frozenset(out)
+    modifier, heads = _split(words, senses)
+    for head in heads:
+        for offset, depth in _ancestors(head).items():
+            if depth >= MIN_DEPTH:
+                out.add(Concept(f"wn:{offset}", wn.synset(offset)[0][0].replace("_", " "), "category", depth))
+    for mod in (_split(modifier, senses)[1] if modifier else []):
+        for offset, depth in _ancestors(mod).items():
+            if depth >= MIN_DEPTH:
+                out.add(Concept(f"mod:{offset}", wn.synset(offset)[0][0].replace("_", " "), "attribute", depth))
+    return frozenset(out)
+
+
+def induce(seen: Sequence[tuple[str, str]], receptacles: Sequence[str], *, senses: int = SENSES,
+           min_cover: int = MIN_COVER) -> dict[str, list[Rule]]:
+    """The rules of each receptacle (most general first): concepts that cover at least ``min_cover`` of its
+    examples (all, when it has fewer) and none of the other receptacles' examples."""
+    by_receptacle: dict[str, list[str]] = {r: [] for r in receptacles}
+    for obj, r in seen:
+        if r in by_receptacle:
+            by_receptacle[r].append(obj)
+    owners: dict[Concept, set[str]] = {}
+    for r, objs in by_receptacle.items():
+        for o in objs:
+            for c in concepts(o, senses):
+                owners.setdefault(c, set()).add(r)
+    rules: dict[str, list[Rule]] = {}
+    for r, objs in by_receptacle.items():
+        found = []
+        for c, where in owners.items():
+            if where == {r}:
+                covers = tuple(o for o in objs if c in concepts(o, senses))
+                if len(covers) >= min(min_cover, len(objs)):
+                    found.append(Rule(r, c, covers, len(objs)))
+        rules[r] = sorted(found, key=lambda x: (-x.coverage, -x.concept.informativeness, x.concept.key))
+    return rules
+
+
+def summary(rules: Sequence[Rule]) -> Rule | None:
+    """The receptacle's rule to state: the most specific (informative) one of the largest coverage."""
+    return rules[0] if rules else None
+
+
+def best_rule(name: str, rules: Sequence[Rule], *, senses: int = SENSES) -> Rule | None:
+    """The strongest of these rules that covers the object, or None."""
+    mine = concepts(name, senses)
+    matching = [r for r in rules if r.concept in mine]
+    return max(matching, key=lambda r: (r.strength(), r.concept.key)) if matching else None
+
+
+@lru_cache(maxsize=1)
+def _reference_counts() -> tuple[dict[str, int], int]:
+    """How many reference names (Housekeep objects, COCO classes) have each concept; and how many names."""
+    names = sorted({n.replace("_", " ") for n in lexicon.housekeep_priors()["placements"]}
+                   | set(lexicon.housekeep_priors()["coco_to_housekeep"]))
+    counts: dict[str, int] = {}
+    for name in names:
+        for c in concepts(name, 2):
+            counts[c.key] = counts.get(c.key, 0) + 1
+    return counts, len(names)
+
+
+__all__ = ["Concept", "Rule", "concepts", "induce", "summary", "best_rule", "MIN_COVER", "FULL_DEPTH",
+           "MIN_DEPTH", "SENSES"]

@@ -17,6 +17,7 @@ undoes an interrupted bulk load); on a remote endpoint they stay, hidden from th
 from __future__ import annotations
 
 import os
+import re
 import uuid
 from abc import ABC, abstractmethod
 from collections.abc import Iterable, Iterator
@@ -102,18 +103,63 @@ def parse_rdf(data: bytes, fmt: RdfFormat, *, source: str = "<input>",
     only retargets the triples that the data leaves in the default graph, so a TriG or N-Quads file keeps
     its own graphs. Blank nodes get fresh identifiers, so two loads never merge their blank nodes.
     """
+    check_limits(data, fmt, source=source)
     try:
         quads = list(parse(data, format=fmt, base_iri=base_iri or _file_iri(source), rename_blank_nodes=True))
     except SyntaxError as err:
         raise InputError(_syntax_message(err), source=source, line=err.lineno, column=err.offset) from None
     except ValueError as err:  # e.g. an invalid IRI that the parser reports as a value error
-        raise InputError(str(err).splitlines()[0], source=source) from None
+        raise InputError(cut(str(err).splitlines()[0]), source=source) from None
+    except MemoryError:
+        raise InputError("too large for the parser (a literal or a JSON-LD document over its 16 MiB buffer); "
+                         "split the input", source=source) from None
+    for q in quads:
+        if isinstance(q.subject, Triple) or isinstance(q.object, Triple):
+            raise InputError("holds an RDF 1.2 triple term (<<( s p o )>>), which tidykb does not store "
+                             f"(in a triple about {cut(str(q.subject), 120)})", source=source)
+        if isinstance(q.object, Literal) and len(q.object.value) > MAX_LITERAL:
+            raise InputError(f"a literal of {len(q.object.value):,} characters (more than "
+                             f"{MAX_LITERAL:,}) on {cut(str(q.subject), 120)}", source=source)
     if graph is not None:
         quads = [Quad(q.subject, q.predicate, q.object, graph) for q in quads]
     elif default_graph is not None:
         quads = [q if isinstance(q.graph_name, NamedNode) else Quad(q.subject, q.predicate, q.object, default_graph)
                  for q in quads]
     return quads
+
+
+#: Input limits: a literal longer than this (16 MiB) is refused, as is JSON-LD or RDF/XML nested deeper
+#: than MAX_NESTING (pyoxigraph's JSON-LD parser overflows its stack near 4,000 levels; its RDF/XML
+#: parser is quadratic in the depth: 154 s at 100,000 levels).
+MAX_LITERAL = 16 * 1024 * 1024
+MAX_NESTING = 1000
+_JSON_STRING = re.compile(rb'"(?:[^"\\]|\\.)*"')
+_XML_TAG = re.compile(rb"<(/?)([^>]*?)(/?)>")
+_XML_SKIP = re.compile(rb"<!--.*?-->|<!\[CDATA\[.*?\]\]>|<\?.*?\?>|<![^>]*>", re.S)
+
+
+def check_limits(data: bytes, fmt: RdfFormat, *, source: str = "<input>") -> None:
+    """Refuse input nested deeper than :data:`MAX_NESTING` before a parser sees it (linear time)."""
+    import numpy as np  # only for the two nested formats
+
+    if fmt == RdfFormat.JSON_LD:
+        marks = np.frombuffer(_JSON_STRING.sub(b'""', data), dtype=np.uint8)
+        step = (np.isin(marks, (ord("["), ord("{"))).astype(np.int32)
+                - np.isin(marks, (ord("]"), ord("}"))).astype(np.int32))
+    elif fmt == RdfFormat.RDF_XML:
+        tags = _XML_TAG.findall(_XML_SKIP.sub(b"", data))
+        step = np.array([-1 if close else (0 if empty or name.endswith(b"/") else 1)
+                         for close, name, empty in tags], dtype=np.int32)
+    else:
+        return
+    depth = int(np.cumsum(step).max()) if len(step) else 0
+    if depth > MAX_NESTING:
+        raise InputError(f"nested {depth:,} levels deep (at most {MAX_NESTING:,} are read)", source=source)
+
+
+def cut(text: str, limit: int = 300) -> str:
+    """A message part of a sane length: parsers and inputs can be tens of kilobytes long."""
+    return text if len(text) <= limit else text[:limit] + f"... ({len(text) - limit:,} more characters)"
 
 
 def _file_iri(source: str) -> str | None:
@@ -128,7 +174,7 @@ def _syntax_message(err: SyntaxError) -> str:
     # the location is reported separately, as FILE:LINE:COL.
     if msg.startswith("Parser error ") and ": " in msg:
         msg = msg.split(": ", 1)[1]
-    return msg.splitlines()[0] if msg else "syntax error"
+    return cut(msg.splitlines()[0]) if msg else "syntax error"
 
 
 # Our own table rather than RdfFormat.from_extension, which also takes .txt for N-Triples.

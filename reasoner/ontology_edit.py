@@ -426,6 +426,15 @@ def add_class(store: Store, name: str, parents: Sequence[str], *, label: str | N
     with _Workspace(store, with_map=True) as ws:
         if ws.world[TIDY + name] is not None:
             raise ValidationError(f"{what}: tidy:{name} already exists")
+        # A class that a name or label already means ("cup" is tidy:Cup's label; "wineglass" its name in
+        # another case): a second one would make find_class, and so --parent NAME, pick the new class.
+        new_label = (label or _label_words(name)).strip().lower()
+        taken = [c for c in ws.classes() if c.name.lower() == name.lower()
+                 or any(str(lbl).strip().lower() in (new_label, name.lower()) for lbl in c.label)]
+        taken = sorted(taken, key=lambda c: not c.iri.startswith(TIDY))  # tidy:Cup before soma:Cup
+        if taken:
+            raise ValidationError(f"{what}: {short(taken[0].iri)} already has that name or label "
+                                  f"({new_label!r}); use it, or give the new class another name or --label")
         bases = [ws.find_class(p, "parent class") for p in parents]
         if portable is not None:
             marker = ws.term("PortableObject" if portable else "NonPortableObject")

@@ -28,6 +28,7 @@ from pyoxigraph import Literal, NamedNode, Quad, QueryBoolean, QuerySolutions, T
 from kb import crashpoints, graphs
 from kb.errors import StoreError, UsageError
 from kb.store import QueryResult, SelectResult, Store
+from kb.store import cut as _cut
 
 _PENDING = NamedNode("https://w3id.org/tidykb/ontology#pendingBulkLoad")
 LOCK_FILE = "tidykb-lock"
@@ -314,9 +315,4 @@ class OxigraphStore(Store):
             # Dropping the last reference releases the RocksDB lock, so another process can open it.
             self._store = None
         self._unlock()
-
-
-def _cut(text: str, limit: int = 300) -> str:
-    """An error line of a sane length: a parser may echo a whole input (tens of kilobytes)."""
-    return text if len(text) <= limit else text[:limit] + f"... ({len(text) - limit} more characters)"
 

@@ -766,7 +766,11 @@ def log_graph(store: Store, log: str | os.PathLike[str]) -> NamedNode:
             break
         graph = graphs.episodic(log_identity(text, reader.identity_time).log_id)
     elif text.startswith(graphs.EPISODIC_PREFIX):
-        graph = NamedNode(text)
+        try:
+            graph = NamedNode(text)
+        except ValueError:
+            raise UsageError(f"{text[:200]!r} is not a valid IRI (a space or another character that IRIs "
+                             "cannot hold); name the log by its file or log id") from None
     else:
         graph = graphs.episodic(text.removeprefix("episodic/"))
     if graph not in store.graphs():

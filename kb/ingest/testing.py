@@ -283,6 +283,26 @@ def top_level_records(data: bytes) -> list[tuple[int, int, int]]:
     return out
 
 
+def official_reader_accepts(path: str | Path) -> bool:
+    """Whether the official mcap reader (CRCs validated) reads the whole file: every record, then every
+    message through the summary. What strict ingest is measured against."""
+    from mcap.reader import make_reader
+    from mcap.stream_reader import StreamReader
+
+    try:
+        with open(path, "rb") as fh:
+            reader = make_reader(fh, validate_crcs=True)
+            for _ in reader.iter_messages():
+                pass
+            reader.get_summary()
+        with open(path, "rb") as fh:
+            for _ in StreamReader(fh, validate_crcs=True).records:
+                pass
+    except Exception:  # noqa: BLE001 - any error of the official reader is a detection
+        return False
+    return True
+
+
 def store_snapshot(store) -> "Dataset":
     """A store's content, canonicalised: equal snapshots mean isomorphic datasets."""
     from pyoxigraph import CanonicalizationAlgorithm, Dataset

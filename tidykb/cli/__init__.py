@@ -14,6 +14,7 @@ import sys
 from collections.abc import Sequence
 
 from kb.errors import EXIT_FAILURE, EXIT_OK, EXIT_USAGE, TidyKBError
+from kb.store import cut
 
 
 class _Parser(argparse.ArgumentParser):
@@ -49,7 +50,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         code = args.func(args)
     except TidyKBError as err:
-        print(f"tidykb: error: {err}", file=sys.stderr)
+        # One line of a sane length, whatever the message quotes (a parser may echo a whole input).
+        lines = str(err).splitlines() or [type(err).__name__]
+        print(f"tidykb: error: {cut(lines[0], 1000)}", file=sys.stderr)
         return err.exit_code
     except KeyboardInterrupt:
         print("tidykb: interrupted", file=sys.stderr)

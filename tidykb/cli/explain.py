@@ -44,9 +44,9 @@ def run(args: argparse.Namespace) -> int:
     with store_from(args) as store:
         # The priors ship with tidykb like the ontology: put them in where missing (a no-op when current).
         bootstrap.ensure_ontology(store)
+        cls = class_arg(args, args.cls, store)  # an unknown class fails here, before the priors are written
         if bootstrap.ensure_commonsense(store):
             note(args, "tidykb: loaded the packaged commonsense priors into the store")
-        cls = class_arg(args, args.cls, store)
         result = resolution.resolve(store, cls, k=args.k, alpha=args.alpha,
                                     max_candidates=args.max_candidates, borrow=not args.no_borrow)
     if args.format == "json":

@@ -1,7 +1,8 @@
 """``tidykb ingest FILE.mcap... | DIR``: robot logs (patrol logs with detections, the executor's action logs)
 into episodic memory, one graph per log, each all-or-nothing; several logs are written in batches
 (``kb.ingest.ingest_many``) under one progress bar, a refused log reported on one line without stopping
-the others."""
+the others. Exit 0: every log written whole; 3: written, but some logs were refused or (--recover)
+salvaged with data lost; 1: nothing was written (every log refused)."""
 from __future__ import annotations
 
 import argparse
@@ -19,8 +20,9 @@ HELP = "ingest ROS 2 MCAP robot logs (patrols, the executor's action logs) into 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "ingest", help=HELP, description=HELP + ". Each log is written whole or not at all; ingesting a log "
-        "again replaces its graph. A damaged log is refused (exit 1) unless --recover, which writes what "
-        "could be read and exits 3.")
+        "again replaces its graph. A damaged log is refused unless --recover, which writes what could be "
+        "read. Exit 0: all written; 3: the others written, but a log was refused or salvaged with data "
+        "lost; 1: nothing written.")
     parser.add_argument("paths", nargs="+", metavar="FILE.mcap|DIR", help="log files, or folders of *.mcap")
     parser.add_argument("--recover", action="store_true",
                         help="salvage the readable part of damaged logs: write it, report messages kept and "
@@ -54,14 +56,12 @@ def run(args: argparse.Namespace) -> int:
     failed, lost = 0, 0
     kept_messages = lost_messages = 0
     with store_from(args) as store:
-        # The detector labels live in the packaged ontology: a fresh store gets it, as for learn and where.
-        bootstrap.ensure_ontology(store)
+        # The detector labels live in the packaged ontology. A fresh store gets it, as for learn and where,
+        # but only once a log has been written: when every log is refused (exit 1) nothing is.
         try:
             labels = LabelMap.from_store(store)
         except UsageError:
-            if not all(_is_action_log(f) for f in files):
-                raise
-            labels = LabelMap({})  # action logs only: no detector labels needed
+            labels = _packaged_labels()
         bar = _progress(files, args)
 
         def done(i: int, result: IngestReport | InputError) -> None:
@@ -87,29 +87,26 @@ def run(args: argparse.Namespace) -> int:
             results = ingest_many(store, files, options, labels, progress=done)
         finally:
             bar.close()
+        if any(isinstance(r, IngestReport) for r in results):
+            bootstrap.ensure_ontology(store)
     if len(files) > 1 and not args.quiet:
         ok = sum(isinstance(r, IngestReport) for r in results)
         print(f"tidykb: ingested {ok} of {len(files)} logs"
               + (f", {failed} refused" if failed else "")
               + (f", {lost} recovered with data lost ({kept_messages} messages kept, {lost_messages} lost)"
                  if lost else ""), file=sys.stderr)
-    if failed:
+    if failed == len(files):
         return EXIT_FAILURE
-    return EXIT_DATA_LOST if lost else EXIT_OK
+    return EXIT_DATA_LOST if (lost or failed) else EXIT_OK
 
 
-def _is_action_log(path: Path) -> bool:
-    from kb.ingest import LogReader
-    from kb.ingest.ingest import ACTION, route
+def _packaged_labels() -> LabelMap:
+    """The detector labels of the packaged ontology, for a store that has none yet."""
+    from kb.store import open_store
 
-    try:
-        reader = LogReader(path, recover=True)
-        for _ in reader:
-            break
-        return any(route(c.topic, reader.schemas[c.schema_id].name) == ACTION
-                   for c in reader.channels.values() if c.schema_id in reader.schemas)
-    except InputError:
-        return False
+    scratch = open_store("memory:")
+    bootstrap.ensure_ontology(scratch)
+    return LabelMap.from_store(scratch)
 
 
 def _progress(files: list[Path], args: argparse.Namespace):

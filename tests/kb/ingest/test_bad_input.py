@@ -2,7 +2,6 @@
 left exactly as it was (isomorphic dump before and after); --recover salvages and counts."""
 from __future__ import annotations
 
-import struct
 from pathlib import Path
 
 import pytest

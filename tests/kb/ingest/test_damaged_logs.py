@@ -8,10 +8,10 @@ import struct
 from pathlib import Path
 
 import pytest
-from mcap.reader import make_reader
 
 from kb.ingest import IngestOptions, LogError, LogReader, ingest
-from kb.ingest.testing import LogWriter, store_snapshot, top_level_records, write_patrol_log
+from kb.ingest.testing import (LogWriter, official_reader_accepts, store_snapshot, top_level_records,
+                               write_patrol_log)
 
 CHUNK, FOOTER = 0x06, 0x02
 DETECTION = "https://w3id.org/tidykb/id/detection/"
@@ -28,27 +28,9 @@ def chunks(data: bytes) -> list[tuple[int, int, int]]:
     return [r for r in top_level_records(data) if r[1] == CHUNK]
 
 
-def official_reader_accepts(path: Path) -> bool:
-    """The official mcap reader (CRCs validated): every record, then every message through the summary."""
-    try:
-        with open(path, "rb") as fh:
-            reader = make_reader(fh, validate_crcs=True)
-            for _ in reader.iter_messages():
-                pass
-            reader.get_summary()
-        from mcap.stream_reader import StreamReader
-
-        with open(path, "rb") as fh:
-            for _ in StreamReader(fh, validate_crcs=True).records:
-                pass
-    except Exception:  # noqa: BLE001 - any error of the official reader is a detection
-        return False
-    return True
-
-
 def damaged_variants(data: bytes) -> dict[str, bytes]:
     cs = chunks(data)
-    (c0, _, l0), (c1, _, l1) = cs[0], cs[1]
+    c1, _, l1 = cs[1]
     out = {}
     flip = bytearray(data)
     flip[c1] = FOOTER  # the issue's case: a chunk's opcode turned into a Footer

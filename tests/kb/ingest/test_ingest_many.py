@@ -77,7 +77,8 @@ def test_cli_ingests_a_folder_with_one_error_line_per_bad_file(tmp_path, logs, c
     bad = logs[0].parent / "day-99-garbage.mcap"
     bad.write_bytes(b"not a log\n" * 50)
     capsys.readouterr()
-    assert main(["--store", location, "ingest", str(logs[0].parent)]) == 1
+    # The others are written: exit 3 (finished, some data skipped), not 1 (which means nothing was written).
+    assert main(["--store", location, "ingest", str(logs[0].parent)]) == 3
     err = capsys.readouterr().err
     errors = [line for line in err.splitlines() if line.startswith("tidykb: error:")]
     assert errors == [f"tidykb: error: {bad}: not an MCAP file (bad magic bytes) at offset 0"]

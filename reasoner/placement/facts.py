@@ -26,6 +26,7 @@ import numpy as np
 from pyoxigraph import Literal, NamedNode, Triple
 
 from kb import graphs
+from kb.derived import version_triples
 from kb.errors import UsageError
 from kb.store import Store
 from kb.vocab import PROV, RDF, XSD, individual, tidy
@@ -180,7 +181,8 @@ def learn_placements(store: Store, *, engine: str = "fast", k: int = DEFAULT_K, 
         offset += len(keep)
         dropped += mix.n_components - len(keep)
     if classes:  # nothing learned (an empty window, no memory): keep the models there are
-        store.replace_graph(graphs.PLACEMENT, triples)
+        # With the version of the map the regions come from: a later map makes them stale (kb.derived).
+        store.replace_graph(graphs.PLACEMENT, triples + version_triples(store, graphs.PLACEMENT))
     steps["write"] = time.perf_counter() - t
     skipped = tuple(sorted(c.rsplit("#", 1)[-1] for c, s in data.items() if len(s) < MIN_SAMPLES))
     used = [data[c] for c in classes]

@@ -6,7 +6,7 @@ import json
 import re
 import sys
 
-from kb import bootstrap
+from kb import bootstrap, derived
 from kb.errors import UsageError
 from reasoner import resolution
 from tidykb.cli._common import note, store_from
@@ -44,6 +44,7 @@ def run(args: argparse.Namespace) -> int:
     with store_from(args) as store:
         # The priors ship with tidykb like the ontology: put them in where missing (a no-op when current).
         bootstrap.ensure_ontology(store)
+        derived.require_current(store)  # placements learned from another map: refused
         cls = class_arg(args, args.cls, store)  # an unknown class fails here, before the priors are written
         if bootstrap.ensure_commonsense(store):
             note(args, "tidykb: loaded the packaged commonsense priors into the store")

@@ -5,7 +5,7 @@ import argparse
 import json
 import sys
 
-from kb import bootstrap
+from kb import bootstrap, derived
 from kb.errors import EXIT_OK, UsageError
 from tidykb.cli._common import note, store_from
 
@@ -45,6 +45,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--threshold must be in [0, 1], not {args.threshold}")
     with store_from(args) as store:
         bootstrap.ensure_ontology(store)
+        derived.require_current(store)  # placements learned from another map: refused
         context = MisplacedContext.load(store)
         if not context.models:
             raise UsageError("no placement models in the store: run `tidykb learn` first")

@@ -6,7 +6,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from kb import bootstrap
+from kb import bootstrap, derived
 from kb.errors import EXIT_FAILURE, EXIT_OK, UsageError
 from tidykb.cli._common import open_output, store_from
 
@@ -42,6 +42,7 @@ def run_placement(args: argparse.Namespace) -> int:
     out = Path(args.output)
     with store_from(args) as store:
         bootstrap.ensure_ontology(store)
+        derived.require_current(store)  # placements learned from another map: refused
         if not args.all:
             if args.output == "-":
                 return _plot_to_stdout(store, class_arg(args, args.cls, store), args)

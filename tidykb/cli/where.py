@@ -5,7 +5,7 @@ import argparse
 import json
 import sys
 
-from kb import bootstrap
+from kb import bootstrap, derived
 from kb.errors import EXIT_FAILURE, EXIT_OK
 from tidykb.cli._common import store_from
 
@@ -30,6 +30,7 @@ def run(args: argparse.Namespace) -> int:
 
     with store_from(args) as store:
         bootstrap.ensure_ontology(store)
+        derived.require_current(store)  # placements learned from another map: refused
         cls = class_arg(args, args.cls, store)
         model = stored_places(store, cls).get(cls)
     if model is None:

@@ -5,7 +5,11 @@ For an object class C the resolver builds a posterior over candidate places and 
 * **local evidence**: the clusters of C's latest placement model (``tidy:PlacementModel`` in
   ``graphs.PLACEMENT``), each located in a region / piece of furniture of the semantic map. A cluster's
   evidence is ``n = weight x sampleCount``: how many of the model's samples it explains.
-* **borrowed evidence**: only when C has no local evidence at all, the clusters of its ontology relatives
+* **rules of this home**: only when C has no local evidence at all, the placement rules induced from the
+  home's memory (reasoner.home_rules, in the KB) that cover C lend the clusters of the classes they cover
+  on their receptacle, x ``RULE_DISCOUNT`` (0.5) x the rule's confidence: a tidy:Thermos added under
+  tidy:Bottle goes where this home keeps its bottles, because the fridge's rule is "a kind of Bottle";
+* **borrowed evidence**: only when C has no local evidence and no rule covers it, the clusters of its ontology relatives
   (``queries/class_relatives.rq``), discounted: siblings and subclasses x ``SIBLING_DISCOUNT`` (0.5),
   relatives through a further ancestor x ``RELATIVE_DISCOUNT`` (0.25). A wine glass never seen borrows
   where this home keeps its cups.
@@ -48,8 +52,11 @@ DEFAULT_K = 100
 #: Evidence borrowed from a sibling or subclass counts half, from a further relative a quarter.
 SIBLING_DISCOUNT = 0.5
 RELATIVE_DISCOUNT = 0.25
-_DISCOUNTS = {"sibling": SIBLING_DISCOUNT, "subclass": SIBLING_DISCOUNT, "relative": RELATIVE_DISCOUNT}
-_RELATION_ORDER = {"sibling": 0, "subclass": 1, "relative": 2}
+#: Evidence lent through one of the home's induced placement rules counts half, times the rule's confidence.
+RULE_DISCOUNT = 0.5
+_DISCOUNTS = {"sibling": SIBLING_DISCOUNT, "subclass": SIBLING_DISCOUNT, "relative": RELATIVE_DISCOUNT,
+              "rule": RULE_DISCOUNT}
+_RELATION_ORDER = {"sibling": 0, "subclass": 1, "relative": 2, "rule": 3}
 
 LOCAL, BORROWED, COMMONSENSE = "local", "borrowed", "commonsense"
 
@@ -269,7 +276,31 @@ def resolve(store: Store, cls: str | NamedNode, *, k: int = DEFAULT_K, alpha: fl
         p.evidence, p.facts = c.support, [c.iri]
 
     borrowed_total, lenders = 0.0, []
-    if not own and borrow:
+    # A class the home never placed: first the home's own placement rules that cover it (reasoner.home_rules,
+    # asserted in the KB), else its ontology relatives.
+    rule_hits = _covering_rules(store, cls_iri, placement) if not own and borrow else []
+    for hit in rule_hits:
+        for lender in hit.covers:
+            lent = [c for c in clusters.get(lender, []) if c.support > 0 and c.furniture == hit.receptacle]
+            if not lent:
+                continue
+            if local_name(lender) not in [local_name(x.cls) for x in lenders]:
+                lenders.append(Relative(lender, "rule", hit.iri))
+            for c in lent:
+                key = c.region or c.iri
+                p = places.get(key)
+                if p is None:
+                    p = places[key] = _Place(key, c.region, c.region_label, c.furniture, c.furniture_class,
+                                             c.furniture_label)
+                share = RULE_DISCOUNT * hit.confidence * c.support
+                p.borrowed += share
+                borrowed_total += share
+                p.facts += [f for f in (hit.iri, c.iri) if f not in p.facts]
+                if local_name(lender) not in p.borrowed_from:
+                    p.borrowed_from.append(local_name(lender))
+                if c.support > p.heaviest:
+                    p.heaviest, p.mean = c.support, c.mean
+    if not own and borrow and not rule_hits:
         for rel in relatives(store, cls_iri):
             lent = [c for c in clusters.get(rel.cls, []) if c.support > 0]
             if not lent:
@@ -317,11 +348,11 @@ def resolve(store: Store, cls: str | NamedNode, *, k: int = DEFAULT_K, alpha: fl
     candidates = tuple(_candidate(p, total, k, spots.get(p.iri)) for p in ranked)
     evidence = sum(c.support for c in own)
     model = own[0].model if own else None
-    rule = _rule(candidates[0], lenders) if candidates else "none"
+    rule = _rule(candidates[0], lenders, rule_hits) if candidates else "none"
     facts = tuple(dict.fromkeys(f for s in prior for f in s.facts))
     resolution = Resolution(cls_iri, candidates, rule, (), alpha, k, evidence, borrowed_total,
                             tuple(local_name(r.cls) for r in lenders), model, facts)
-    return _with_explanation(resolution, own, lenders, prior)
+    return _with_explanation(resolution, own, lenders, prior, rule_hits)
 
 
 def _candidate(p: _Place, total: float, k: int, spot: str | None) -> Candidate:
@@ -338,16 +369,29 @@ def cost(probability: float, k: int = DEFAULT_K) -> int:
     return math.floor(k / probability)
 
 
-def _rule(winner: Candidate, lenders: Sequence[Relative]) -> str:
+def _covering_rules(store: Store, cls: str, placement: NamedNode) -> list:
+    """The home's stored placement rules that cover ``cls`` (none when no rules were induced, or when the
+    placement models read are not the default graph's, which the stored rules come from)."""
+    from reasoner import home_rules
+
+    if placement != graphs.PLACEMENT or home_rules.RULES not in store.graphs():
+        return []
+    return home_rules.rules_for(store, cls)
+
+
+def _rule(winner: Candidate, lenders: Sequence[Relative], rule_hits: Sequence = ()) -> str:
     if winner.source != BORROWED:
         return winner.source
+    hit = next((h for h in rule_hits if h.receptacle == winner.furniture), None)
+    if hit is not None:
+        return f"home rule: {hit.describe()}"
     names = list(winner.borrowed_from)
     kinds = {r.relation for r in lenders if local_name(r.cls) in names}
     return f"borrowed from {'siblings' if kinds <= {'sibling'} else 'relatives'}: {', '.join(names)}"
 
 
 def _with_explanation(r: Resolution, own: Sequence[_Cluster], lenders: Sequence[Relative],
-                      prior: Sequence[PriorShare]) -> Resolution:
+                      prior: Sequence[PriorShare], rule_hits: Sequence = ()) -> Resolution:
     name = local_name(r.cls)
     lines: list[str] = []
     w = r.winner
@@ -364,7 +408,14 @@ def _with_explanation(r: Resolution, own: Sequence[_Cluster], lenders: Sequence[
         lines.append(f"local evidence: {r.evidence:.0f} samples in {len(own)} clusters of {own[0].model}")
     else:
         lines.append("local evidence: none for this class")
+    if rule_hits:
+        lines.append(f"{name} was never placed here: placed by this home's rules (induced from its memory of "
+                     f"{', '.join(dict.fromkeys(local_name(c) for h in rule_hits for c in h.covers))}; "
+                     f"x{RULE_DISCOUNT:g} x confidence)")
+        lines += [f"  rule: {h.describe()}" for h in rule_hits]
     for rel in lenders:
+        if rel.relation == "rule":
+            continue
         lines.append(f"borrowed from {local_name(rel.cls)} ({rel.relation} via {local_name(rel.via)}, "
                      f"x{_DISCOUNTS[rel.relation]:g})")
     if prior:

@@ -37,8 +37,12 @@ MIN_COVER = 2
 FULL_DEPTH = 12
 #: Concepts this near WordNet's root explain nothing ("entity", "physical entity", "object", "whole").
 MIN_DEPTH = 4
-#: WordNet senses of a name's head noun (and of its modifier) that count: the most frequent ones.
-SENSES = 1
+#: WordNet senses of a name's head noun that count: the most frequent ones (or "context", see in_context).
+SENSES: int | str = 1
+#: Senses in_context chooses among, and the lead (in informativeness summed over the home's names) that a
+#: later sense needs over the first.
+CONTEXT_SENSES = 3
+CONTEXT_MARGIN = 0.5
 _STOPWORDS = frozenset({"a", "an", "and", "of", "the", "with", "for", "in", "on", "to", "set", "pack", "bag", "box",
                         "case", "jar", "can", "bottle", "piece", "slice"})
 
@@ -144,8 +148,9 @@ def _singular(word: str) -> str:
 
 
 @lru_cache(maxsize=16384)
-def concepts(name: str, senses: int = SENSES) -> frozenset[Concept]:
-    """Everything the lexicon says this name is (see the module docstring)."""
+def concepts(name: str, senses: int = SENSES, sense: int | None = None) -> frozenset[Concept]:
+    """Everything the lexicon says this name is (see the module docstring): its words, and the hypernyms of
+    its head noun's first ``senses`` senses (or of sense number ``sense`` alone) and of its modifier's."""
     words = lexicon.tokens(lexicon.normalise(name))
     out: set[Concept] = set()
     for w in words:
@@ -155,22 +160,52 @@ def concepts(name: str, senses: int = SENSES) -> frozenset[Concept]:
     wn = lexicon._wordnet()
     if wn is None:
         return frozenset(out)
-    modifier, heads = _split(words, senses)
-    for head in heads:
+    modifier, heads = _split(words, max(senses, (sense or 0) + 1))
+    for head in (heads[sense:sense + 1] if sense is not None else heads[:senses]):
         for offset, depth in _ancestors(head).items():
             if depth >= MIN_DEPTH:
                 out.add(Concept(f"wn:{offset}", wn.synset(offset)[0][0].replace("_", " "), "category", depth))
-    for mod in (_split(modifier, senses)[1] if modifier else []):
+    for mod in (_split(modifier, 1)[1] if modifier else []):
         for offset, depth in _ancestors(mod).items():
             if depth >= MIN_DEPTH:
                 out.add(Concept(f"mod:{offset}", wn.synset(offset)[0][0].replace("_", " "), "attribute", depth))
     return frozenset(out)
 
 
-def induce(seen: Sequence[tuple[str, str]], receptacles: Sequence[str], *, senses: int = SENSES,
+def head_senses(name: str, limit: int = CONTEXT_SENSES) -> int:
+    """How many WordNet senses the name's head noun has (at most ``limit``)."""
+    return len(_split(lexicon.tokens(lexicon.normalise(name)), limit)[1])
+
+
+def in_context(names: Sequence[str], senses: int | str = SENSES) -> dict[str, frozenset[Concept]]:
+    """The concepts of each name of one home. ``senses``: a number (the first senses of each head noun) or
+    ``"context"``: for each name the sense (of its first ``CONTEXT_SENSES``) whose categories the home's
+    other names share most, weighted by informativeness (a pantry's "oats" are food, not a grass; "peaches"
+    beside apples are fruit, not trees). A sense needs a clear lead to displace the first, more frequent one."""
+    unique = list(dict.fromkeys(names))
+    if senses != "context":
+        return {n: concepts(n, int(senses)) for n in unique}
+    options = {n: [concepts(n, 1, i) for i in range(max(1, head_senses(n)))] for n in unique}
+    out: dict[str, frozenset[Concept]] = {}
+    for n in unique:
+        if len(options[n]) == 1:
+            out[n] = options[n][0]
+            continue
+        others = [frozenset().union(*options[m]) for m in unique if m != n]
+        def support(cs: frozenset[Concept]) -> float:
+            cats = [c for c in cs if c.kind == "category"]
+            return sum(max((c.informativeness for c in cats if c in o), default=0.0) for o in others)
+        scores = [support(cs) for cs in options[n]]
+        best = max(range(len(scores)), key=lambda i: (scores[i] - (CONTEXT_MARGIN if i else 0.0), -i))
+        out[n] = options[n][best]
+    return out
+
+
+def induce(seen: Sequence[tuple[str, str]], receptacles: Sequence[str], known: dict[str, frozenset[Concept]], *,
            min_cover: int = MIN_COVER) -> dict[str, list[Rule]]:
     """The rules of each receptacle (most general first): concepts that cover at least ``min_cover`` of its
-    examples (all, when it has fewer) and none of the other receptacles' examples."""
+    examples (all, when it has fewer) and none of the other receptacles' examples. ``known``: the concepts of
+    each example (:func:`in_context`)."""
     by_receptacle: dict[str, list[str]] = {r: [] for r in receptacles}
     for obj, r in seen:
         if r in by_receptacle:
@@ -178,14 +213,14 @@ def induce(seen: Sequence[tuple[str, str]], receptacles: Sequence[str], *, sense
     owners: dict[Concept, set[str]] = {}
     for r, objs in by_receptacle.items():
         for o in objs:
-            for c in concepts(o, senses):
+            for c in known[o]:
                 owners.setdefault(c, set()).add(r)
     rules: dict[str, list[Rule]] = {}
     for r, objs in by_receptacle.items():
         found = []
         for c, where in owners.items():
             if where == {r}:
-                covers = tuple(o for o in objs if c in concepts(o, senses))
+                covers = tuple(o for o in objs if c in known[o])
                 if len(covers) >= min(min_cover, len(objs)):
                     found.append(Rule(r, c, covers, len(objs)))
         rules[r] = sorted(found, key=lambda x: (-x.coverage, -x.concept.informativeness, x.concept.key))
@@ -197,9 +232,8 @@ def summary(rules: Sequence[Rule]) -> Rule | None:
     return rules[0] if rules else None
 
 
-def best_rule(name: str, rules: Sequence[Rule], *, senses: int = SENSES) -> Rule | None:
-    """The strongest of these rules that covers the object, or None."""
-    mine = concepts(name, senses)
+def best_rule(mine: frozenset[Concept], rules: Sequence[Rule]) -> Rule | None:
+    """The strongest of these rules that covers an object of these concepts, or None."""
     matching = [r for r in rules if r.concept in mine]
     return max(matching, key=lambda r: (r.strength(), r.concept.key)) if matching else None
 
@@ -217,4 +251,4 @@ def _reference_counts() -> tuple[dict[str, int], int]:
 
 
 __all__ = ["Concept", "Rule", "concepts", "induce", "summary", "best_rule", "MIN_COVER", "FULL_DEPTH",
-           "MIN_DEPTH", "SENSES"]
+           "MIN_DEPTH", "SENSES", "in_context", "head_senses", "CONTEXT_SENSES", "CONTEXT_MARGIN"]

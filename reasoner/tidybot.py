@@ -40,20 +40,22 @@ class Settings:
     """The design choices that cross-validation compares (benchmarks/tidybot.py --grid)."""
 
     rule_weight: float = 0.5  # a covering rule's strength (about 1) against the similarity score (0.3 .. 1)
-    senses: int = 1  # WordNet senses of a head noun that give categories
+    senses: int | str = 1  # WordNet senses of a head noun that give categories, or "context"
     min_cover: int = rule_induction.MIN_COVER  # examples a rule must cover to count
 
     def label(self) -> str:
         if not self.rule_weight:
             return "no rules"
-        return f"rules x{self.rule_weight:g}, {self.senses} sense{'s' if self.senses > 1 else ''}, " \
-               f"cover >= {self.min_cover}"
+        senses = "senses by context" if self.senses == "context" else \
+            f"{self.senses} sense{'s' if self.senses != 1 else ''}"
+        return f"rules x{self.rule_weight:g}, {senses}, cover >= {self.min_cover}"
 
 
 DEFAULT = Settings()
 #: The settings that cross-validation chooses among (the shipped ones included).
 GRID: tuple[Settings, ...] = (Settings(rule_weight=0.0),) + tuple(
-    Settings(rule_weight=w, senses=n, min_cover=c) for w in (0.25, 0.5, 1.0) for n in (1, 2) for c in (1, 2))
+    Settings(rule_weight=w, senses=n, min_cover=c) for w in (0.25, 0.5, 1.0) for n in (1, 2, "context")
+    for c in (1, 2))
 
 
 @dataclass(frozen=True)
@@ -107,11 +109,14 @@ def resolve(
     # Evidence strength in [0, 1]: cosine 0.3 is "unrelated" for MiniLM names, 0.8 "same kind".
     evidence = np.clip((best_sim - 0.3) / 0.5, 0.0, 1.0)[:, None]
     total = np.nan_to_num(local, nan=0.0) + (1.0 - evidence) * common
-    rules = rule_induction.induce(seen, receptacles, senses=settings.senses,
-                                  min_cover=settings.min_cover) if settings.rule_weight else {}
+    rules: dict[str, list[Rule]] = {}
+    known: dict[str, frozenset[rule_induction.Concept]] = {}
+    if settings.rule_weight:
+        known = rule_induction.in_context([*(o for o, _ in seen), *unseen_objects], settings.senses)
+        rules = rule_induction.induce(seen, receptacles, known, min_cover=settings.min_cover)
     covering: list[list[Rule | None]] = []
     for row, obj in enumerate(unseen_objects):
-        per = [rule_induction.best_rule(obj, rules.get(r, ()), senses=settings.senses) for r in receptacles]
+        per = [rule_induction.best_rule(known[obj], rules.get(r, ())) if rules else None for r in receptacles]
         covering.append(per)
         for col, rule in enumerate(per):
             if rule is not None:

@@ -8,7 +8,7 @@ import sys
 
 from kb import bootstrap, derived
 from kb.errors import UsageError
-from reasoner import resolution
+from reasoner import home_rules, resolution
 from tidykb.cli._common import note, store_from
 from tidykb.cli.class_arg import class_arg
 from tidykb.cli.query import shorten
@@ -48,6 +48,8 @@ def run(args: argparse.Namespace) -> int:
         cls = class_arg(args, args.cls, store)  # an unknown class fails here, before the priors are written
         if bootstrap.ensure_commonsense(store):
             note(args, "tidykb: loaded the packaged commonsense priors into the store")
+        if home_rules.ensure_rules(store):  # the rules that place classes this home never placed
+            note(args, "tidykb: induced this home's placement rules from its placement models")
         result = resolution.resolve(store, cls, k=args.k, alpha=args.alpha,
                                     max_candidates=args.max_candidates, borrow=not args.no_borrow)
     if args.format == "json":

@@ -53,6 +53,10 @@ class HomeRule:
     confidence: float
     rank: int
 
+    def statement(self) -> str:
+        """The rule alone: 'fridge holds a kind of bottle (ontology)'."""
+        return self.describe().split(": covers ", 1)[0]
+
     def describe(self) -> str:
         what = {"class": f"a kind of {self.concept_label} (ontology)", "category": f"a kind of {self.concept_label} "
                 "(WordNet)", "attribute": f"{self.concept_label} (WordNet, of its name's modifier)"}.get(

@@ -384,7 +384,7 @@ def _rule(winner: Candidate, lenders: Sequence[Relative], rule_hits: Sequence = 
         return winner.source
     hit = next((h for h in rule_hits if h.receptacle == winner.furniture), None)
     if hit is not None:
-        return f"home rule: {hit.describe()}"
+        return f"home rule '{hit.statement()}'"
     names = list(winner.borrowed_from)
     kinds = {r.relation for r in lenders if local_name(r.cls) in names}
     return f"borrowed from {'siblings' if kinds <= {'sibling'} else 'relatives'}: {', '.join(names)}"

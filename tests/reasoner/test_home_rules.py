@@ -68,7 +68,7 @@ def test_an_unseen_class_is_placed_by_the_rule_of_its_relative(store: Store) -> 
     home_rules.assert_rules(store)
     res = r.resolve(store, THERMOS.value)
     assert res.winner.furniture == FRIDGE and res.winner.source == "borrowed"
-    assert res.rule.startswith("home rule: fridge holds a kind of bottle (ontology): covers Bottle")
+    assert res.rule == "home rule 'fridge holds a kind of bottle (ontology)'"
     assert any("Thermos was never placed here: placed by this home's rules" in line for line in res.explanation)
     assert res.borrowed_from == ("Bottle",)
     # A class with placements of its own keeps them; a rule never overrides the home's evidence.
@@ -91,5 +91,5 @@ def test_tidykb_explain_shows_the_rule(tmp_path: Path, capsys: pytest.CaptureFix
     captured = capsys.readouterr()
     assert "induced this home's placement rules" in captured.err
     first = captured.out.splitlines()[0]
-    assert first.startswith("Thermos -> ") and "home rule: fridge holds a kind of bottle (ontology)" in first
-    assert "rule: fridge holds a kind of bottle" in captured.out
+    assert first.startswith("Thermos -> ") and "rule home rule 'fridge holds a kind of bottle (ontology)'" in first
+    assert "  rule: fridge holds a kind of bottle (ontology): covers Bottle (1 of the 2 classes" in captured.out

@@ -4,8 +4,9 @@
 `torch_engine`, the batched fast one); `probability.PlacementProbability` turns a stored mixture into
 the calibrated probability of an observation; `evaluate` scores a map against the sim's ground truth
 and `plot` draws it on the floor plan. The KB side: `samples` (detections per class), `facts` (learn
-and store the models), `places` (read them back), `locator` (points to map regions), `patrols` and
-`misplaced` (the objects of a patrol that are out of place).
+and store the models), `places` (read them back), `locator` (points to map regions), `patrols`,
+`lookalikes` (classes the detector confuses) and `misplaced` (the objects of a patrol that are out of
+place).
 """
 from __future__ import annotations
 

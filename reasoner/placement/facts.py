@@ -39,6 +39,10 @@ REG_COVAR = 1e-4
 MIN_WEIGHT = 0.01
 #: A place holds detections from at least this many distinct days.
 MIN_CLUSTER_DAYS = 2
+#: A place is no wider than this (m, the largest standard deviation of its cluster): a surface 2.6 m long
+#: (uniform over its length). The largest region of the sim's home is 1.7 m (0.48 m) and its places
+#: measure below 0.5 m; the components over the scattered odd spots of a class are 1-3 m wide.
+MAX_PLACE_SPREAD = 0.75
 DEFAULT_K = 100
 MAX_COMPONENTS = 8
 
@@ -70,10 +74,14 @@ class FitSummary:
     seconds: dict[str, float] = field(default_factory=dict)  # time per step
 
 
-def _places(mix, samples: ClassSamples, min_weight: float, min_days: int) -> np.ndarray:
-    """The components of a mixture that are places: weight at least ``min_weight`` and detections
-    (each assigned to its most responsible component) from at least ``min_days`` distinct days. One
-    patrol's sightings of an object left somewhere odd are not a place, however many views saw it."""
+def _places(mix, samples: ClassSamples, min_weight: float, min_days: int,
+            max_spread: float = MAX_PLACE_SPREAD) -> np.ndarray:
+    """The components of a mixture that are places: weight at least ``min_weight``, detections (each
+    assigned to its most responsible component) from at least ``min_days`` distinct days, and no axis
+    with a standard deviation above ``max_spread``. One patrol's sightings of an object left somewhere
+    odd are not a place, however many views saw it; nor is a component BIC spends on the scattered
+    sightings of odd spots all over the home (metres wide): kept, it makes everywhere a little usual
+    and hides every misplaced object within it."""
     from reasoner.placement.probability import log_density
 
     logp = np.stack([np.log(w) + log_density(np.ones(1), mu[None], cov[None], samples.points)
@@ -81,7 +89,46 @@ def _places(mix, samples: ClassSamples, min_weight: float, min_days: int) -> np.
     owner = np.argmax(logp, axis=0)
     day = (samples.seconds // 86400).astype(np.int64)
     days = np.array([len(np.unique(day[owner == k])) for k in range(mix.n_components)])
-    return np.flatnonzero((mix.weights >= min_weight) & (days >= min_days))
+    spread = np.sqrt(np.linalg.eigvalsh(mix.covariances).max(axis=1))
+    return np.flatnonzero((mix.weights >= min_weight) & (days >= min_days) & (spread <= max_spread))
+
+
+@dataclass(frozen=True)
+class FittedPlaces:
+    """One class's fitted mixture and the components of it that are places (`_places`)."""
+
+    mixture: object          # reasoner.placement.PlacementMixture
+    keep: np.ndarray         # indices of the components asserted as places
+
+    def probability(self, seed: int = 0):
+        """The probability map of the places alone, weights renormalised: what the KB stores."""
+        from reasoner.placement import PlacementProbability
+
+        mix = self.mixture
+        w = mix.weights[self.keep] / mix.weights[self.keep].sum()  # type: ignore[attr-defined]
+        return PlacementProbability(w, mix.means[self.keep], mix.covariances[self.keep], seed=seed)  # type: ignore[attr-defined]
+
+
+def fit_places(data: dict[str, ClassSamples], *, engine: str = "fast", seed: int = 0, half_life: float | None = None,
+               ref: float | None = None, max_components: int = MAX_COMPONENTS, min_weight: float = MIN_WEIGHT,
+               min_days: int = MIN_CLUSTER_DAYS, reg_covar: float = REG_COVAR, device=None) -> dict[str, FittedPlaces]:
+    """Class IRI -> its lowest-BIC mixture and places, for every class with enough samples. ``half_life``
+    (days) weights each sample by its age before ``ref`` (POSIX seconds; default the newest sample)."""
+    from reasoner.placement import fit_placements, half_life_weights
+
+    weights = None
+    if half_life is not None and data:
+        ref = ref if ref is not None else max(float(s.seconds.max()) for s in data.values())
+        weights = {c: half_life_weights(s.seconds, half_life, now=ref) for c, s in data.items()}
+    fitted = fit_placements({c: s.points for c, s in data.items()}, weights=weights, engine=engine, seed=seed,
+                            max_components=max_components, reg_covar=reg_covar, device=device)
+    out = {}
+    for c in sorted(fitted):
+        keep = _places(fitted[c], data[c], min_weight, min_days)
+        if not len(keep):  # a model keeps at least its heaviest cluster
+            keep = np.array([int(np.argmax(fitted[c].weights))])
+        out[c] = FittedPlaces(fitted[c], keep)
+    return out
 
 
 def learn_placements(store: Store, *, engine: str = "fast", k: int = DEFAULT_K, seed: int = 0,
@@ -100,7 +147,6 @@ def learn_placements(store: Store, *, engine: str = "fast", k: int = DEFAULT_K, 
     import time
 
     from reasoner.containment import DEFAULT_TOLERANCE
-    from reasoner.placement import PlacementProbability, fit_placements, half_life_weights
     from reasoner.placement.model import MIN_SAMPLES
 
     if k <= 0:
@@ -119,23 +165,18 @@ def learn_placements(store: Store, *, engine: str = "fast", k: int = DEFAULT_K, 
     t = time.perf_counter()
     data = class_samples(store, since=since, until=until)
     steps["samples"] = time.perf_counter() - t
-    weights = None
-    if half_life is not None and data:
-        ref = utc(until).timestamp() if until is not None else max(float(s.seconds.max()) for s in data.values())
-        weights = {c: half_life_weights(s.seconds, half_life, now=ref) for c, s in data.items()}
     t = time.perf_counter()
-    fitted = fit_placements({c: s.points for c, s in data.items()}, weights=weights, engine=engine, seed=seed,
-                            max_components=max_components, reg_covar=reg_covar, device=device)
+    places = fit_places(data, engine=engine, seed=seed, half_life=half_life,
+                        ref=utc(until).timestamp() if until is not None else None, max_components=max_components,
+                        min_weight=min_weight, min_days=min_days, reg_covar=reg_covar, device=device)
     steps["fit"] = time.perf_counter() - t
 
     t = time.perf_counter()
     now = datetime.now(timezone.utc).replace(microsecond=0)
     stamp = now.strftime("%Y%m%dT%H%M%SZ")
-    classes = sorted(fitted)
-    kept = {c: _places(fitted[c], data[c], min_weight, min_days) for c in classes}
-    for c in classes:  # a model keeps at least its heaviest cluster
-        if not len(kept[c]):
-            kept[c] = np.array([int(np.argmax(fitted[c].weights))])
+    classes = list(places)
+    fitted = {c: places[c].mixture for c in classes}
+    kept = {c: places[c].keep for c in classes}
     # One region lookup for every kept mean of every class (one box query, one vectorised test).
     all_means = np.concatenate([fitted[c].means[kept[c]] for c in classes]) if classes else np.zeros((0, 3))
     where = Locator(store, tolerance=DEFAULT_TOLERANCE).regions(all_means) if len(all_means) else []
@@ -161,7 +202,7 @@ def learn_placements(store: Store, *, engine: str = "fast", k: int = DEFAULT_K, 
             triples.append(Triple(model, tidy.halfLifeDays, _double(half_life)))
         triples += [Triple(model, PROV.wasDerivedFrom, NamedNode(g)) for g in s.graphs]
         w = mix.weights[keep] / mix.weights[keep].sum()
-        prob = PlacementProbability(w, mix.means[keep], mix.covariances[keep], seed=seed)
+        prob = places[cls].probability(seed)
         density = prob.density_at_means()
         for j, (m, p) in enumerate(zip(keep, w)):
             c = individual(f"placement/{name}/{stamp}/cluster-{int(m)}")
@@ -182,7 +223,8 @@ def learn_placements(store: Store, *, engine: str = "fast", k: int = DEFAULT_K, 
         dropped += mix.n_components - len(keep)
     if classes:  # nothing learned (an empty window, no memory): keep the models there are
         # With the version of the map the regions come from: a later map makes them stale (kb.derived).
-        store.replace_graph(graphs.PLACEMENT, triples + version_triples(store, graphs.PLACEMENT))
+        triples += version_triples(store, graphs.PLACEMENT)
+        store.replace_graph(graphs.PLACEMENT, triples)
     steps["write"] = time.perf_counter() - t
     skipped = tuple(sorted(c.rsplit("#", 1)[-1] for c, s in data.items() if len(s) < MIN_SAMPLES))
     used = [data[c] for c in classes]
@@ -194,5 +236,6 @@ def learn_placements(store: Store, *, engine: str = "fast", k: int = DEFAULT_K, 
                       window, engine, half_life, steps)
 
 
-__all__ = ["learn_placements", "FitSummary", "DEFAULT_K", "MAX_COMPONENTS", "MIN_CLUSTER_DAYS", "MIN_WEIGHT",
+__all__ = ["learn_placements", "fit_places", "FittedPlaces", "FitSummary", "DEFAULT_K", "MAX_COMPONENTS",
+           "MAX_PLACE_SPREAD", "MIN_CLUSTER_DAYS", "MIN_WEIGHT",
            "REG_COVAR"]

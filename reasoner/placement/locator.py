@@ -39,6 +39,21 @@ class Locator:
             seen.add(up)
         return d
 
+    def resting_region(self, node: str | None, point) -> str | None:
+        """The region an object sighted at ``point`` rests in, given the innermost node holding it
+        (`regions`): the node itself, or for a point inside a piece of furniture but in none of its regions
+        (a sighting placed a little off, below a table top or between two shelves), the furniture's
+        region nearest to the point. Things rest in regions; nothing stands inside a table."""
+        kids = [j for j, iri in enumerate(self.boxes.iris) if self.parent.get(iri) == node and "/spot/" not in iri]
+        if node is None or not kids or self.parent.get(node) is None:
+            return node  # a region (its children are spots), or the room itself
+        b = self.boxes
+        d = np.asarray(point, dtype=float) - b.centers[kids]
+        c, s = np.cos(b.yaws[kids]), np.sin(b.yaws[kids])
+        local = np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], d[:, 2]], axis=1)
+        gap = np.linalg.norm(np.maximum(np.abs(local) - b.halves[kids], 0.0), axis=1)
+        return b.iris[kids[int(np.argmin(gap))]]
+
     def regions(self, points) -> list[tuple[str | None, str | None]]:
         """(region IRI, label) holding each point: the spot's region, not the spot itself."""
         pts = np.asarray(points, dtype=float).reshape(-1, 3)

@@ -17,20 +17,17 @@ from kb.store import Store
 from reasoner.placement.locator import Locator
 from reasoner.placement.patrols import find_patrol, patrols
 from reasoner.placement.places import stored_models, stored_places
-from reasoner.placement.samples import class_samples
+from reasoner.placement.lookalikes import MIN_LOOKALIKE, SAME_SPOT, lookalike_classes
+from reasoner.placement.samples import Detections, class_samples, detections
 
 #: Below this probability a sighting is unusual for its class.
 MISPLACED_BELOW = 0.05
 #: Sightings of one class within this distance (m) in one patrol are one object.
 SAME_OBJECT = 0.15
-#: Sightings of two classes this close (m) in one patrol are one object seen as two look-alikes.
-SAME_SPOT = 0.06
 #: A misplaced object needs one detection at least this confident.
 MIN_CONFIDENCE = 0.55
 #: A region where memory saw a class on this many distinct days is one of its (rare) habits.
 MIN_REGION_DAYS = 3
-#: Two classes reported at one spot on this many patrols are look-alikes to the detector.
-MIN_LOOKALIKE = 3
 
 
 @dataclass(frozen=True)
@@ -58,6 +55,7 @@ class _Sighting:
     obj: str | None
     position: tuple[float, float, float]
     confidence: float
+    episode: str | None = None
 
 
 def _merge(sightings: Sequence[_Sighting]) -> list[list[_Sighting]]:
@@ -96,18 +94,22 @@ def patrol_sightings(store: Store, episode: str | None = None) -> list[_Sighting
         obj = r["object"]
         out.append(_Sighting(r["detection"].value, r["class"].value, None if obj is None else obj.value,  # type: ignore[union-attr]
                              (float(r["x"].value), float(r["y"].value), float(r["z"].value)),  # type: ignore[union-attr]
-                             1.0 if conf is None else float(conf.value)))
+                             1.0 if conf is None else float(conf.value),
+                             None if r["episode"] is None else r["episode"].value))  # type: ignore[union-attr]
     return out
 
 @dataclass
 class MisplacedContext:
-    """What `misplaced` reads from the KB besides the patrol: built once, reused over many patrols."""
+    """What `misplaced` reads from the KB besides the patrol: built once, reused over many patrols.
+
+    ``excluded``: the patrol this context's evidence leaves out (`without`), None for the stored facts."""
 
     models: dict
     portable: set[str]
     usual: dict[str, set[str]]          # class -> regions holding one of its places
     locator: Locator
     store: Store
+    excluded: str | None = None
 
     @classmethod
     def load(cls, store: Store, tolerance: float = 0.05) -> "MisplacedContext":
@@ -128,48 +130,61 @@ class MisplacedContext:
                                 + timedelta(seconds=1))
         return self._window
 
-    def lookalikes(self, cls: str) -> set[str]:
-        """Classes memory has seen ``cls`` confused with: both reported at one spot (``SAME_SPOT``) on
-        one patrol, on at least ``MIN_LOOKALIKE`` patrols of the models' window."""
-        if not hasattr(self, "_lookalikes"):
+    def memory(self) -> Detections:
+        """Every detection of the models' window (read once)."""
+        if not hasattr(self, "_memory"):
             since, until = self.window()
-            params = {k: v for k, v in (("since", since), ("until", until)) if v is not None}
-            by_episode: dict[str, list[tuple[str, float, float, float]]] = {}
-            for r in select(self.store, "episode_detections", **params).rows:
-                by_episode.setdefault(r["episode"].value, []).append(  # type: ignore[union-attr]
-                    (r["class"].value, float(r["x"].value), float(r["y"].value), float(r["z"].value)))  # type: ignore[union-attr]
-            pairs: dict[tuple[str, str], int] = {}
-            for rows in by_episode.values():
-                names = [r[0] for r in rows]
-                xyz = np.array([r[1:] for r in rows])
-                close = np.linalg.norm(xyz[:, None] - xyz[None], axis=-1) < SAME_SPOT
-                seen = set()
-                for i, j in zip(*np.nonzero(np.triu(close, 1))):
-                    a, b = names[i], names[j]
-                    if a != b:
-                        seen.add((min(a, b), max(a, b)))
-                for pair in seen:
-                    pairs[pair] = pairs.get(pair, 0) + 1
-            self._lookalikes: dict[str, set[str]] = {}
-            for (a, b), n in pairs.items():
-                if n >= MIN_LOOKALIKE:
-                    self._lookalikes.setdefault(a, set()).add(b)
-                    self._lookalikes.setdefault(b, set()).add(a)
+            self._memory = detections(self.store, since=since, until=until)
+        return self._memory
+
+    def lookalikes(self, cls: str) -> set[str]:
+        """Classes memory has seen ``cls`` confused with (`lookalikes.lookalike_classes` over the models'
+        window)."""
+        if not hasattr(self, "_lookalikes"):
+            self._lookalikes = lookalike_classes(self.memory())
         return self._lookalikes.get(cls, set())
 
     def region_days(self, cls: str) -> dict[str, int]:
-        """Region IRI -> on how many distinct days memory saw ``cls`` there, within the models' window
-        (every class at once, on first use: one query and one vectorised box test)."""
+        """Region IRI -> on how many distinct days memory saw ``cls`` there, within the models' window and
+        without the excluded patrol (every class at once, on first use: one vectorised box test)."""
         if not hasattr(self, "_days_by_class"):
-            since, until = self.window()
             days: dict[str, dict[str, set[int]]] = {}
-            for c, data in class_samples(self.store, since=since, until=until).items():
+            for c, data in class_samples(self.store, memory=self.memory(), exclude_episode=self.excluded).items():
                 per = days.setdefault(c, {})
                 for (region, _), t in zip(self.locator.regions(data.points), data.seconds):
                     if region is not None:
                         per.setdefault(region, set()).add(int(t // 86400))
             self._days_by_class = {c: {r: len(d) for r, d in per.items()} for c, per in days.items()}
         return self._days_by_class.get(cls, {})
+
+    def without(self, episode: str | None) -> "MisplacedContext":
+        """The evidence for judging ``episode``: this context when the models' memory does not hold that
+        patrol; else the same facts learned again without it (`facts.fit_places` with the default
+        settings, on the models' window less the patrol's detections). A patrol must not vouch for
+        itself: learned from its own sightings, an object left somewhere odd makes its spot look usual
+        (a component of its own, or a wider one drawn over to it) and its region one the class is seen in.
+        The held-out contexts are kept, one per patrol."""
+        if episode is None or self.excluded is not None or not (self.memory().episodes == episode).any():
+            return self
+        if not hasattr(self, "_held_out"):
+            self._held_out: dict[str, MisplacedContext] = {}
+        if episode not in self._held_out:
+            from reasoner.placement.facts import fit_places
+
+            places = fit_places(class_samples(self.store, memory=self.memory(), exclude_episode=episode))
+            means = {c: f.mixture.means[f.keep] for c, f in places.items()}  # type: ignore[attr-defined]
+            flat = [m for c in places for m in means[c]]
+            regions = iter(self.locator.regions(flat) if flat else [])
+            usual = {c: {r for r, _ in (next(regions) for _ in means[c]) if r} for c in places}
+            held = MisplacedContext({c: f.probability() for c, f in places.items()}, self.portable, usual,
+                                    self.locator, self.store, excluded=episode)
+            held._window, held._memory = self.window(), self.memory()
+            if hasattr(self, "_lookalikes"):
+                held._lookalikes = self._lookalikes
+            if hasattr(self, "_patrols"):
+                held._patrols = self._patrols
+            self._held_out[episode] = held
+        return self._held_out[episode]
 
     def episode(self, patrol: str | None) -> str | None:
         """`find_patrol`, with the patrols read once."""
@@ -185,7 +200,7 @@ class MisplacedContext:
 def misplaced(store: Store, *, below: float = MISPLACED_BELOW, patrol: str | None = None,
               min_confidence: float = MIN_CONFIDENCE, by_region: bool = True, min_days: int = MIN_REGION_DAYS,
               lookalikes: bool = True, context: MisplacedContext | None = None,
-              models: dict | None = None) -> list[Misplaced]:
+              models: dict | None = None, held_out: bool = True) -> list[Misplaced]:
     """The objects of portable classes seen on a patrol (default the latest; a label or episode IRI)
     whose placement probability is below ``below``, least probable first, with the region they are in.
 
@@ -195,18 +210,24 @@ def misplaced(store: Store, *, below: float = MISPLACED_BELOW, patrol: str | Non
     * its best detection is below ``min_confidence`` (single low-score detections are mostly the
       detector's false positives), or the spot was seen more confidently as another class on the
       patrol (a look-alike confusion);
-    * ``by_region``: the semantic-map region it is in holds one of the class's places (a low-density
+    * ``by_region``: the semantic-map region it rests in (`Locator.resting_region`) holds one of the
+      class's places (a low-density
       spot of a region where the class is kept), or memory saw the class in that region on at least
       ``min_days`` distinct days of the model's window (a rare habit too sparse for a mixture component,
       such as forks on the dining table at lunch; a misplaced object is put away within a day or so);
     * ``lookalikes``: it was seen once, at a spot usual for a class memory has seen this one confused
       with (`MisplacedContext.lookalikes`: a hair drier reported as a toothbrush where hair driers are
       kept); an object reported as the same class from two views is taken at its word.
+    ``held_out``: when the stored models were learned from the patrol itself (the demo learns from all
+    of memory, its latest patrol included), the patrol is judged by the facts learned without it
+    (`MisplacedContext.without`); given ``models`` are used as they are.
     ``context`` (`MisplacedContext.load`) carries the facts when evaluating many patrols.
     """
     ctx = context if context is not None else MisplacedContext.load(store)
-    models = ctx.models if models is None else models
     sightings = patrol_sightings(store, ctx.episode(patrol))
+    if models is None and sightings and held_out:
+        ctx = ctx.without(sightings[0].episode)
+    models = ctx.models if models is None else models
     groups = _merge([s for s in sightings if s.cls in ctx.portable])
     found = []
     for g in groups:
@@ -220,8 +241,9 @@ def misplaced(store: Store, *, below: float = MISPLACED_BELOW, patrol: str | Non
     out = []
     for (g, pos, p), (region, label) in zip(found, where):
         cls = g[0].cls
-        if by_region and region is not None and (region in ctx.usual.get(cls, ())
-                                                 or ctx.region_days(cls).get(region, 0) >= min_days):
+        rests = ctx.locator.resting_region(region, pos)
+        if by_region and rests is not None and (rests in ctx.usual.get(cls, ())
+                                                or ctx.region_days(cls).get(rests, 0) >= min_days):
             continue
         if lookalikes and len(g) == 1 and any(other in models and models[other].probability(pos.reshape(1, 3))[0] >= below
                               for other in ctx.lookalikes(cls)):

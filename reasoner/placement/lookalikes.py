@@ -1,0 +1,62 @@
+"""The detector's look-alike confusions, read from memory alone.
+
+A detector reports a cup as a wine glass now and then: on one patrol, one spot is then reported as two
+classes. Two classes reported at one spot (``SAME_SPOT``) on at least ``MIN_LOOKALIKE`` patrols are
+look-alikes to this detector (`lookalike_classes`); `misplaced` takes a single sighting at a spot usual
+for a look-alike of its class for that look-alike.
+
+The confusions are not taken out of the samples placement models are learned from: the places they make
+(remotes on the desk, where the mice are) are the detector's habits too, and without them every mouse
+reported twice as a remote would be flagged (measured: precision on normal patrols 0.94 -> 0.80).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from reasoner.placement.samples import Detections
+
+#: Sightings of two classes this close (m) in one patrol are one object seen as two look-alikes.
+SAME_SPOT = 0.06
+#: Two classes reported at one spot on this many patrols are look-alikes to the detector.
+MIN_LOOKALIKE = 3
+
+
+def close_pairs(d: Detections, same_spot: float = SAME_SPOT) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs (i < j) of detections of one episode within ``same_spot`` of each other."""
+    firsts, seconds = [], []
+    has = np.flatnonzero(d.episodes != "")
+    if not len(has):
+        return np.zeros(0, dtype=int), np.zeros(0, dtype=int)
+    _, group = np.unique(d.episodes[has], return_inverse=True)
+    order = np.argsort(group, kind="stable")
+    bounds = np.flatnonzero(np.diff(group[order])) + 1
+    for members in np.split(has[order], bounds):
+        xyz = d.points[members]
+        close = np.linalg.norm(xyz[:, None] - xyz[None], axis=-1) < same_spot
+        i, j = np.nonzero(np.triu(close, 1))
+        firsts.append(members[i])
+        seconds.append(members[j])
+    return np.concatenate(firsts), np.concatenate(seconds)
+
+
+def lookalike_classes(d: Detections, pairs: tuple[np.ndarray, np.ndarray] | None = None,
+                      min_patrols: int = MIN_LOOKALIKE) -> dict[str, set[str]]:
+    """Class IRI -> the classes memory has seen it confused with (both at one spot on one patrol, on at
+    least ``min_patrols`` patrols)."""
+    i, j = close_pairs(d) if pairs is None else pairs
+    seen: set[tuple[str, str, str]] = set()
+    for a, b, e in zip(d.classes[i], d.classes[j], d.episodes[i]):
+        if a != b:
+            seen.add((min(a, b), max(a, b), e))
+    counts: dict[tuple[str, str], int] = {}
+    for a, b, _ in seen:
+        counts[(a, b)] = counts.get((a, b), 0) + 1
+    out: dict[str, set[str]] = {}
+    for (a, b), n in counts.items():
+        if n >= min_patrols:
+            out.setdefault(a, set()).add(b)
+            out.setdefault(b, set()).add(a)
+    return out
+
+
+__all__ = ["SAME_SPOT", "MIN_LOOKALIKE", "close_pairs", "lookalike_classes"]

@@ -1,0 +1,101 @@
+"""Why objects left where their class is never kept went unflagged (issue 13, part 4), one test per cause,
+on a short simulated memory (10 fast days, really recorded and ingested) with objects left out before the
+last patrol, judged the way the demo does (learned from all of memory, its last patrol included):
+
+* a patrol vouched for itself: learned from its own sightings, an object left somewhere odd made its
+  spot look usual (now it is judged by the facts learned without that patrol);
+* components of the mixture metres wide, over the scattered odd spots of a class, made the whole home a
+  little usual (now they are not places);
+* a sighting placed a little off its surface (inside the table, below its top) was judged as in no
+  region of the class, and flagged (a precision loss once the wide components were gone).
+"""
+from __future__ import annotations
+
+import json
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kb.bootstrap import ensure_ontology
+from kb.ingest import ingest_many
+from kb.store import open_store
+from reasoner.placement import evaluate
+from reasoner.placement.facts import MAX_PLACE_SPREAD, learn_placements
+from reasoner.placement.locator import Locator
+from reasoner.placement.misplaced import MisplacedContext, misplaced
+from reasoner.placement.places import stored_places
+from reasoner.semantic_map import export_semantic_map
+from sim.record import record_days
+
+DAYS = 10
+# Never kept there by the habits (the test does not read them; the sim's truth marks them unusual).
+LEFT = [("teddy_bear_1", "coffee_table_top"), ("book_1", "fridge_shelf_2"), ("spoon_1", "entrance_shelf_top")]
+
+
+@pytest.fixture(scope="module")
+def memory(tmp_path_factory):
+    """(store, truth) of 10 days with LEFT left out before the last patrol; placements learned on all."""
+    root = tmp_path_factory.mktemp("flagging")
+    summary = record_days(root / "logs", days=DAYS, seed=0, mode="fast", final_misplacements=LEFT)
+    store = open_store("memory:")
+    ensure_ontology(store)
+    ingest_many(store, summary.files)
+    export_semantic_map(store)
+    learn_placements(store)
+    yield store, json.loads(Path(summary.truth).read_text())
+    store.close()
+
+
+def _flags(found, final) -> dict[str, float]:
+    """True object id -> p of the flags that match one."""
+    return {oid: m.probability for m, (oid, _) in zip(found, evaluate.match_objects(found, final).values()) if oid}
+
+
+def test_a_patrol_does_not_vouch_for_itself(memory):
+    """The last patrol judged by models learned from it gives exactly what models learned up to it give,
+    and the objects left out are flagged."""
+    store, truth = memory
+    final = truth["patrols"][-1]
+    assert all(final["objects"][o]["unusual"] and final["objects"][o]["region"] == r for o, r in LEFT)
+    with_it = _flags(misplaced(store), final)
+    learn_placements(store, until=datetime.fromtimestamp(final["start_ns"] / 1e9, tz=timezone.utc))
+    try:
+        without_it = _flags(misplaced(store), final)
+    finally:
+        learn_placements(store)
+    assert with_it == without_it
+    seen = evaluate.seen_objects(truth, final["id"])
+    assert {o for o, _ in LEFT if o in seen} <= set(with_it), (with_it, seen)
+
+
+def test_no_place_is_wider_than_a_surface(memory):
+    """No asserted place spreads metres over the home, so a spot on no furniture (the middle of the
+    floor, at table height) is unusual for every class."""
+    store, _ = memory
+    models = stored_places(store)
+    assert len(models) >= 25
+    wide = [(c, p.region_label, np.sqrt(np.linalg.eigvalsh(p.covariance)).round(2).tolist())
+            for c, m in models.items() for p in m.places if np.sqrt(np.linalg.eigvalsh(p.covariance)).max() > MAX_PLACE_SPREAD]
+    assert not wide
+    probability = MisplacedContext.load(store).models
+    middle = np.array([[4.0, 3.0, 0.75]])
+    assert Locator(store).regions(middle)[0][1] == "home"  # on no furniture
+    usual_there = {c.rsplit("#", 1)[-1]: float(p.probability(middle)[0]) for c, p in probability.items()
+                   if p.probability(middle)[0] >= 0.05}
+    assert not usual_there
+
+
+def test_a_sighting_inside_furniture_rests_in_its_nearest_region(memory):
+    store, _ = memory
+    locator = Locator(store)
+    table = [b for b in locator.boxes.iris if locator.label.get(b) == "dining_table_top"][0]
+    center = locator.boxes.centers[locator.boxes.iris.index(table)]
+    below_top = center - np.array([0.0, 0.0, locator.boxes.halves[locator.boxes.iris.index(table)][2] + 0.10])
+    node, label = locator.regions(below_top)[0]
+    assert label == "dining_table"  # in the table's box, under its top: in no region
+    assert locator.resting_region(node, below_top) == table
+    assert locator.resting_region(table, center) == table  # a region is where it rests
+    floor = locator.regions([[4.0, 3.0, 0.75]])[0][0]
+    assert locator.resting_region(floor, [4.0, 3.0, 0.75]) == floor  # the room is no furniture

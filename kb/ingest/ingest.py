@@ -45,7 +45,7 @@ from kb.ingest import cdr
 from kb.ingest import depth as depthmod
 from kb.ingest.events import Action, Episode, LogIdentity, Placed, log_triples
 from kb.ingest.labels import LabelMap
-from kb.ingest.reader import LogReader, ReadReport
+from kb.ingest.reader import LogError, LogReader, ReadReport
 from kb.ingest.tf_buffer import NS, TFBuffer, TransformError, yaw_of
 from kb.errors import InputError, UsageError
 from kb.store import Store
@@ -360,6 +360,9 @@ def build_log_graph(path: str | os.PathLike[str], labels: LabelMap,
             (str(r["robot"]) for *_, r in action_records if r.get("robot")), None) or "robot"
     report.messages = reader.report.messages
     report.read = reader.report
+    if reader.report.damaged and reader.report.messages == 0:
+        # Nothing survived: a graph of the log with no messages would only stand in for the real one.
+        raise LogError(path, "nothing in the log could be read: " + "; ".join(reader.report.problems)[:500])
     identity = log_identity(path, reader.identity_time)
     report.log_id = identity.log_id
     graph = graphs.episodic(identity.log_id)

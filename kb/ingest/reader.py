@@ -446,6 +446,8 @@ class LogReader:
         return resume is not None
 
     def _salvage_chunk(self, partial: bytes, offset: int) -> Iterator[LogMessage]:
+        if self._first_chunk_start is None and self._next_index == 0 and len(partial) >= 8:
+            self._first_chunk_start = struct.unpack_from("<Q", partial)[0]  # the head survives the cut
         try:
             data = _partial_chunk_records(partial)
         except Exception:  # noqa: BLE001 - nothing readable in the chunk head

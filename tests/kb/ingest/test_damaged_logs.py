@@ -141,3 +141,24 @@ def test_a_log_time_of_2_to_the_63_is_refused_or_dropped_not_a_traceback(kb_stor
         ingest(kb_store, path)
     report = ingest(kb_store, path, IngestOptions(recover=True))
     assert report.data_lost and report.placed > 0
+
+
+@pytest.mark.parametrize("fraction", [0.02, 0.1, 0.3, 0.6])
+def test_a_salvage_of_a_log_cut_inside_its_only_chunk_is_the_same_log_or_refused(kb_store, tmp_path, objects,
+                                                                                  fraction):
+    """A log of one chunk (as the simulated home writes them) cut short: --recover keeps the log's identity
+    (from the chunk's head), or refuses when nothing is readable; never a second graph for the log."""
+    log = tmp_path / "one-chunk.mcap"
+    write_patrol_log(log, objects, chunk_size=1 << 20)
+    assert len(chunks(log.read_bytes())) == 1
+    full = ingest(kb_store, log)
+    data = log.read_bytes()
+    cut = tmp_path / "copy" / log.name
+    cut.parent.mkdir()
+    cut.write_bytes(data[:int(len(data) * fraction)])
+    try:
+        report = ingest(kb_store, cut, IngestOptions(recover=True))
+        assert report.log_id == full.log_id and report.read.messages > 0
+    except LogError as err:
+        assert "nothing in the log could be read" in str(err) or "not an MCAP file" in str(err)
+    assert len([g for g in kb_store.graphs() if "episodic" in g.value]) == 1

@@ -31,6 +31,19 @@ TORSO_RANGE = (0.0, 0.4)
 # The arm folded beside the torso: inside the base footprint, so the base can drive up to furniture.
 TUCKED_ARM = (0.0, 1.55, -2.9, 1.2, 0.0)
 GRIPPER_OPEN = 0.045
+# The fingers' full stroke (per finger): a wide-stroke parallel gripper, opened this far only to take
+# something wide (a bowl, a cake, a book from above); it rests and drives at GRIPPER_OPEN.
+GRIPPER_WIDE = 0.125
+# Finger geometry (the MJCF below): each finger's inner face sits FINGER_INNER beyond its joint value
+# from the hand's mid-plane, so the gap between the fingers is 2 * (opening + FINGER_INNER); the
+# fingertips reach FINGER_TIP beyond the grasp site along the hand, and the fingers are FINGER_WIDTH
+# wide (across the hand, at right angles to the gap) and FINGER_LENGTH long.
+FINGER_INNER = 0.001
+FINGER_TIP = 0.02
+FINGER_WIDTH = 0.036
+FINGER_LENGTH = 0.09
+# How far the palm's face (where the fingers start) is behind the grasp site along the hand.
+PALM_FACE = 0.07
 # The wrist flexes +-160 degrees (a continuous-rotation-style wrist, as on Kinova or UR arms): with the hand
 # level, that is what lets it rise straight up from the base top right in front of the torso, so an object
 # set down there can be let go of and cleared without knocking it over.
@@ -138,12 +151,12 @@ def mjcf_body(x: float, y: float, yaw: float) -> str:
                     <geom name="palm_geom" type="box" size="0.035 0.055 0.03" pos="0.035 0 0" rgba="{dark}" {col}/>
                     <site name="{GRASP_SITE}" pos="{HAND} 0 0" size="0.01" rgba="1 0 0 0.5" group="3"/>
                     <body name="l_gripper_finger_link" pos="0.07 0.0 0" gravcomp="1">
-                      <joint name="l_gripper_finger_joint" type="slide" axis="0 1 0" range="0 {GRIPPER_OPEN + 0.005}" damping="2"/>
+                      <joint name="l_gripper_finger_joint" type="slide" axis="0 1 0" range="0 {GRIPPER_WIDE + 0.005}" damping="2"/>
                       <inertial pos="0.04 0 0" mass="0.05" diaginertia="0.0001 0.0001 0.0001"/>
                       <geom name="l_finger_geom" type="box" size="0.045 0.007 0.018" pos="0.045 0.008 0" rgba="{grey}" friction="1.5 0.02 0.001" {col}/>
                     </body>
                     <body name="r_gripper_finger_link" pos="0.07 0.0 0" gravcomp="1">
-                      <joint name="r_gripper_finger_joint" type="slide" axis="0 -1 0" range="0 {GRIPPER_OPEN + 0.005}" damping="2"/>
+                      <joint name="r_gripper_finger_joint" type="slide" axis="0 -1 0" range="0 {GRIPPER_WIDE + 0.005}" damping="2"/>
                       <inertial pos="0.04 0 0" mass="0.05" diaginertia="0.0001 0.0001 0.0001"/>
                       <geom name="r_finger_geom" type="box" size="0.045 0.007 0.018" pos="0.045 -0.008 0" rgba="{grey}" friction="1.5 0.02 0.001" {col}/>
                     </body>

@@ -14,11 +14,10 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 from reasoner.execution import checks
 from reasoner.execution.action_log import ActionLog
-from reasoner.execution.mujoco_executor import MujocoExecutor, free_place_point
+from reasoner.execution.free_place import free_place_point, free_place_pose
+from reasoner.execution.mujoco_executor import MujocoExecutor
 from reasoner.execution.statemachine import (Outcome, RunResult, StateMachine, Terminal, TraceEntry,
                                              compile_plan, run)
 from reasoner.planning.problem import Candidate, Door, Item, Spot, TidyTask
@@ -126,8 +125,12 @@ def run_with_replans(env: HomeEnv, task: TidyTask, machine: StateMachine, execut
     shut = [d.name for d in task.doors if not d.open or d.close_after]  # to be shut at the end
     while runs[-1].terminal is Terminal.REPLAN and len(runs) <= max_replans:
         for e in runs[-1].trace:
-            if e.step.action == "place" and e.outcome is Outcome.PRECONDITION_FAILED:
+            # A spot found full, or that the arm could not set the item down in, is not planned again;
+            # nor is one behind a door that would not open.
+            if e.step.action == "place" and e.outcome in (Outcome.PRECONDITION_FAILED, Outcome.EXECUTION_FAILED):
                 occupied.add(e.step.args[2])
+            if e.step.action == "open" and e.outcome is not Outcome.SUCCEEDED:
+                occupied.update(s for d in task.doors if d.name == e.step.args[1] for s in d.spots)
         placed = {e.step.args[1] for r in runs for e in r.trace
                   if e.step.action == "place" and e.outcome is Outcome.SUCCEEDED}
         todo = {k: v for k, v in candidates.items() if k not in placed}
@@ -201,25 +204,19 @@ def fill_region(env: HomeEnv, region_id: str, item: str, *, keep: Sequence[str] 
     a spot that the KB believes free but that the robot finds occupied. Returns the objects placed."""
     region = env.home.region(region_id)
     placed: list[str] = []
-    spots = [(u, v) for v in np.arange(-region.half_extents[1] + 0.04, region.half_extents[1], 0.04)
-             for u in np.arange(-region.half_extents[0] + 0.04, region.half_extents[0], 0.04)]
     W = env.home.room_size[0]
     parked = {o.id for o, p in zip(env.home.objects, env.object_positions()) if p[0] > W}
     by_size = sorted(parked - set(FILLERS), key=lambda o: -env.home.object(o).kind.footprint_radius)
     for obj in (o for o in (*FILLERS, *by_size) if o in parked and o not in keep and o != item):
         if free_place_point(env, region_id, item) is None:
             break
-        kind = env.home.object(obj).kind
-        others = [(p, o.kind.footprint_radius) for o, p in zip(env.home.objects, env.object_positions())
-                  if checks.in_region(region, p)]
-        for u, v in spots:
-            x, y, _ = region.to_world(u, v, 0.0)
-            inside = (abs(u) + kind.footprint_radius <= region.half_extents[0]
-                      and abs(v) + kind.footprint_radius <= region.half_extents[1])
-            if inside and all(math.hypot(x - p[0], y - p[1]) > kind.footprint_radius + r + 0.005 for p, r in others):
-                env.place({obj: ((x, y, region.floor_z + kind.half_height + 0.002), 0.0)})
-                placed.append(obj)
-                break
+        # Where the robot itself would set it down (its footprint clear of the others), and no taller
+        # than the region.
+        pose = free_place_pose(env, region_id, obj)
+        if pose is not None and env.home.object(obj).kind.size[2] < 2 * region.half_extents[2] - 0.01:
+            env.place({obj: ((pose.x, pose.y, pose.z + 0.002), pose.yaw)})
+            env.forward()
+            placed.append(obj)
     env.forward()
     env.settle(0.5)
     return placed

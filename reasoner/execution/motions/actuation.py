@@ -36,11 +36,11 @@ def seconds(env: HomeEnv, s: float) -> int:
     return max(1, int(round(s / env.model.opt.timestep)))
 
 
-def ramp(env: HomeEnv, acts: Sequence[int], start: np.ndarray, goal: np.ndarray, n: int, chunks: int,
+def ramp(env: HomeEnv, acts: Sequence[int], start: np.ndarray, goal: np.ndarray, n: int, chunk: int,
          grip: HandleGrip | None = None) -> None:
-    """Move actuator targets ``acts`` from ``start`` to ``goal`` over ``n`` steps (a smoothstep, in
-    ``chunks`` pieces), stepping physics."""
-    chunk = max(1, n // chunks)
+    """Move actuator targets ``acts`` from ``start`` to ``goal`` over ``n`` steps (a smoothstep, the
+    targets updated every ``chunk`` steps), stepping physics."""
+    chunk = max(1, chunk)
     for i in range(0, n, chunk):
         a = min(1.0, (i + chunk) / n)
         q = start + (goal - start) * (3 * a * a - 2 * a ** 3)
@@ -54,7 +54,8 @@ def move_joints(env: HomeEnv, goal: Sequence[float], duration: float, grip: Hand
     """Drive torso + arm actuator targets from where they are to ``goal`` (smoothstep), stepping physics."""
     acts = [actuator(env, j) for j in ARM_AND_TORSO]
     start = np.array([env.data.ctrl[a] for a in acts])
-    ramp(env, acts, start, np.asarray(goal, dtype=float), seconds(env, duration), 25, grip)
+    n = seconds(env, duration)
+    ramp(env, acts, start, np.asarray(goal, dtype=float), n, n // 25, grip)
     step(env, seconds(env, hold), grip)
 
 

@@ -16,6 +16,7 @@ from sim.env import HomeEnv
 if TYPE_CHECKING:
     from reasoner.execution.motions.doors import HandleGrip
 
+# Tucked (elbow folded below the shoulder) and working (elbow high, hand level) poses lie on two sides
 # of a straight arm; the arm changes between them overhead, where nothing is in the way.
 # It does so to one side of the robot (shoulder pan +-90 degrees, ``_unfold``): the robot works facing
 # furniture 0.35-0.4 m away, and a swing in its forward plane would sweep through it.
@@ -40,35 +41,48 @@ def _unfold(side: float) -> list[tuple[float, ...]]:
     return [(CARRY[0], pan) + CARRY[2:]] + [(q[0], pan) + q[2:] for q in UNFOLD]
 
 
-def _level(env: HomeEnv) -> bool:
-    """The arm is commanded to a level-hand pose (read from the actuator targets, not the joints,
-    so a hand sagging under a load or pushed by a contact does not count as tucked)."""
+def hand_pitch(env: HomeEnv) -> float:
+    """The pitch the arm is commanded to hold the hand at (0 level, pi/2 pointing down)."""
     lift, elbow, wrist, roll = (env.data.ctrl[actuator(env, n)] for n in robot.ARM_JOINTS[1:])
-    return abs(lift + elbow + wrist) < 0.05 and abs(roll) < 0.05
+    return lift + elbow + wrist
+
+
+def _working(env: HomeEnv) -> bool:
+    """The arm is commanded to a working pose, hand level or pointing down (read from the actuator
+    targets, not the joints, so a hand sagging under a load or pushed by a contact does not count as
+    tucked)."""
+    roll = env.data.ctrl[actuator(env, robot.ARM_JOINTS[-1])]
+    pitch = hand_pitch(env)
+    return (abs(pitch) < 0.05 and abs(roll) < 0.05) or abs(pitch - math.pi / 2) < 0.05
 
 
 def reach(env: HomeEnv, target: Sequence[float], duration: float = 0.8, grip: HandleGrip | None = None,
-          base: Pose | None = None, torso: float | None = None, elbow: str | None = None) -> float:
+          base: Pose | None = None, torso: float | None = None, elbow: str | None = None,
+          pitch: float | None = None, roll: float | None = None) -> float:
     """Move the grasp site along a straight line to ``target`` (hand level) under physics.
 
     The line is followed by solving at points 2 cm apart, so the hand does not sweep through what
-    is in front of it. From a non-level pose (tucked) the arm first goes to ``READY`` in joint space.
-    ``torso`` (a height) is reached gradually along the line, else the torso is free.
+    is in front of it. From a non-working pose (tucked) the arm first unfolds, to a level hand.
+    ``torso`` (a height), ``pitch`` and ``roll`` of the hand (``kinematics.solve_level``) are reached
+    gradually along the line; the torso is free without one, the hand keeps its pitch and roll.
     Returns the distance left to the target (inf when some point is out of reach).
     """
     base = base or env.base_pose()
-    if not _level(env):
+    if not _working(env):
         for q in _unfold(_free_side(env)):
             move_joints(env, q, 0.5, grip, hold=0.02)
     start = env.grasp_site_pose()[0]
     goal = np.asarray(target, dtype=float)
-    n = max(1, int(np.linalg.norm(goal - start) / 0.02))
-    plan = []
     near = [env.data.ctrl[actuator(env, j)] for j in ARM_AND_TORSO]
-    t0 = near[0]
+    t0, p0, r0 = near[0], hand_pitch(env), near[-1]
+    p1, r1 = (p0 if pitch is None else pitch), (r0 if roll is None else roll)
+    # Points 2 cm apart along the line, and no more than 0.1 rad of turn of the hand between two.
+    n = max(1, int(np.linalg.norm(goal - start) / 0.02), int(abs(p1 - p0) / 0.1), int(abs(r1 - r0) / 0.1))
+    plan = []
     for i in range(1, n + 1):
         q = solve_level(base, start + (goal - start) * i / n, near=near,
-                        torso=None if torso is None else t0 + (torso - t0) * i / n, elbow=elbow)
+                        torso=None if torso is None else t0 + (torso - t0) * i / n, elbow=elbow,
+                        pitch=p0 + (p1 - p0) * i / n, roll=r0 + (r1 - r0) * i / n)
         if q is None:
             return math.inf
         plan.append(q)
@@ -90,7 +104,7 @@ CARRY = (robot.TORSO_RANGE[1], 0.0, 1.68, -2.9, 2.6, 0.0)
 
 
 def tuck(env: HomeEnv, duration: float = 0.5) -> None:
-    if _level(env):
+    if _working(env):
         # Pull the hand straight back along its own axis (away from whatever it just let go of or
         # missed), up clear of the furniture, over to the free side, and fold the arm overhead there.
         site = env.grasp_site_pose()[0]
@@ -102,7 +116,7 @@ def tuck(env: HomeEnv, duration: float = 0.5) -> None:
             reach(env, (sx + (site[0] - sx) * k, sy + (site[1] - sy) * k, site[2]), 0.4)
         z = float(np.clip(site[2] + 0.1, 0.8, 1.2))
         back = env.grasp_site_pose()[0]
-        reach(env, (back[0], back[1], z), 0.3)
+        reach(env, (back[0], back[1], z), 0.3 if abs(hand_pitch(env)) < 0.05 else 0.6, pitch=0.0, roll=0.0)
         side = _free_side(env)
         reach(env, base_point(env.base_pose(), SHOULDER[0], side * 0.45, z), 0.5)
         for q in reversed(_unfold(side)):

@@ -67,6 +67,11 @@ def _free(env: HomeEnv, obstacles: list[Footprint], x: float, y: float, margin: 
     return all(o.distance(x, y) > r for o in obstacles)
 
 
+def free_at(env: HomeEnv, x: float, y: float, margin: float = 0.0) -> bool:
+    """The base fits at (x, y), ``margin`` clear of furniture, open doors and walls."""
+    return _free(env, footprints(env), x, y, margin)
+
+
 def _segment_free(env: HomeEnv, obstacles: list[Footprint], a, b, margin: float) -> bool:
     n = max(2, int(math.dist(a, b) / 0.05))
     return all(_free(env, obstacles, a[0] + (b[0] - a[0]) * i / n, a[1] + (b[1] - a[1]) * i / n, margin)
@@ -146,7 +151,9 @@ def drive_segment(env: HomeEnv, goal: Pose, grip: HandleGrip | None = None,
         # A smoothstep over T peaks at 6 d / T^2: keep that under BASE_ACCEL.
         duration = max(0.5, dist / BASE_SPEED, turn / BASE_TURN, math.sqrt(6 * dist / BASE_ACCEL),
                        math.sqrt(6 * turn * robot.TRAY_SPOT[0] / BASE_ACCEL))
-    ramp(env, acts, start, g, seconds(env, duration), 40, grip)
+    # The targets move on at every step: a position servo as stiff as the base's, handed targets far
+    # apart (a long drive in a few dozen pieces), jerks the base, and what stands on the tray tips.
+    ramp(env, acts, start, g, seconds(env, duration), 1, grip)
     step(env, seconds(env, 0.3), grip)
 
 

@@ -1,8 +1,9 @@
 """Doors: where to stand, gripping the handle (or the free edge) and sweeping the door about its hinge."""
 from __future__ import annotations
 
+import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import mujoco
@@ -10,7 +11,8 @@ import numpy as np
 
 from reasoner.execution.motions.actuation import ARM_AND_TORSO, actuator, gripper, seconds, step
 from reasoner.execution.motions.arm import reach
-from reasoner.execution.motions.kinematics import SHOULDER, Pose, solve_level
+from reasoner.execution.motions.base import free_at
+from reasoner.execution.motions.kinematics import SHOULDER, Pose, base_point, solve_level
 from reasoner.execution.motions.grasping import GRASP_TOLERANCE
 from sim import robot
 from sim.env import HomeEnv
@@ -145,10 +147,47 @@ def door_geometry(env: HomeEnv, door_id: str) -> DoorGeometry:
         return (hx + c * u - s * v, hy + s * u + c * v, yaw + yaw_local)
 
     ex, ey = edge[0] - hx, edge[1] - hy
-    return DoorGeometry(door, (hx, hy), radius, offset, float(handle[2]), yaw,
-                        outside=stance(-0.8, -1.0, 0.6), inside=stance(-0.5, -0.447, 1.0),
-                        edge_local=edge_local, edge_radius=math.hypot(ex, ey),
-                        edge_offset=math.remainder(math.atan2(ey, ex) - (yaw + math.pi), 2 * math.pi))
+    geo = DoorGeometry(door, (hx, hy), radius, offset, float(handle[2]), yaw,
+                       outside=stance(-0.8, -1.0, 0.6), inside=stance(-0.5, -0.447, 1.0),
+                       edge_local=edge_local, edge_radius=math.hypot(ex, ey),
+                       edge_offset=math.remainder(math.atan2(ey, ex) - (yaw + math.pi), 2 * math.pi))
+    return dataclasses.replace(geo, outside=_outside_stance(env, stance, scale, furniture.size[0], radius,
+                                                            geo.handle_at))
+
+
+#: The farthest (m) the outer stance may be from the shut door's handle: the arm's reach, less a margin.
+HANDLE_REACH = 1.1
+
+
+def _outside_stance(env: HomeEnv, stance, scale: float, width: float, radius: float,
+                    handle_at: Callable[[float], tuple[float, float, float]]) -> Pose:
+    """The stance outside the door's sweep to open and close it from: the fridge's, scaled with the
+    door, or where the room or furniture leaves no space for the base there (a cupboard beside a wall),
+    the free one outside the sweep from which the hand follows the handle farthest round its arc
+    (the nearest to the fridge's of those)."""
+    ideal = stance(-0.8, -1.0, 0.6)
+    if free_at(env, ideal[0], ideal[1], 0.02):
+        return ideal
+    best, best_key = ideal, (-1.0, 0.0)
+    for u in np.arange(-1.2, -0.3, 0.05):
+        for v in np.arange(-1.5, -0.7, 0.05):
+            out = math.hypot(u, v) >= width + robot.BASE_RADIUS + 0.01  # the free edge passes clear
+            near = math.hypot(u + radius, v) <= HANDLE_REACH  # the shut handle at (-radius, 0)
+            if not (out and near):
+                continue
+            for turn in (0.6, 0.9, 0.3):
+                pose = stance(u / scale, v / scale, turn)
+                if not free_at(env, pose[0], pose[1], 0.005):
+                    break
+                swept = 0.0
+                for angle in np.radians(np.arange(0.0, 100.0, 5.0)):
+                    if solve_level(pose, handle_at(float(angle)), torso=DOOR_TORSO) is None:
+                        break
+                    swept = float(angle)
+                key = (swept, -math.hypot(pose[0] - ideal[0], pose[1] - ideal[1]))
+                if key > best_key:
+                    best, best_key = pose, key
+    return best
 
 
 def grip_handle(env: HomeEnv, geo: DoorGeometry) -> HandleGrip | None:
@@ -163,7 +202,11 @@ def grip_handle(env: HomeEnv, geo: DoorGeometry) -> HandleGrip | None:
         edge = geo.base_yaw + math.pi + env.door_angle(geo.door.id)
         reach(env, pre + 0.15 * np.array([math.cos(edge), math.sin(edge), 0.0]), 0.7, torso=DOOR_TORSO)
     if reach(env, pre, 0.7, torso=DOOR_TORSO) == math.inf:
-        return None
+        # Unfolded on the side away from the handle, the straight line over passes behind the
+        # shoulder: go round in front of it.
+        reach(env, base_point(env.base_pose(), SHOULDER[0] + 0.45, 0.0, float(pre[2])), 0.5, torso=DOOR_TORSO)
+        if reach(env, pre, 0.7, torso=DOOR_TORSO) == math.inf:
+            return None
     err = reach(env, env.door_handle_pose(geo.door.id), 0.4, torso=DOOR_TORSO)
     if err > GRASP_TOLERANCE:
         return None

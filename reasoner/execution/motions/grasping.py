@@ -1,4 +1,5 @@
-"""Holding objects: reaching for one from the side, the tray it is carried on, setting it down."""
+"""Holding objects: reaching for one from the side or pinching it from above (``grasps`` says which),
+the tray it is carried on, setting it down."""
 from __future__ import annotations
 
 import math
@@ -6,9 +7,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from reasoner.execution.motions.actuation import gripper
-from reasoner.execution.motions.arm import reach
-from reasoner.execution.motions.kinematics import SHOULDER, base_point
+from reasoner.execution.motions.actuation import actuator, gripper
+from reasoner.execution.motions.arm import hand_pitch, reach
+from reasoner.execution.motions.kinematics import SHOULDER, base_point, heading_to, roll_for
 from sim import robot
 from sim.env import HomeEnv
 
@@ -28,35 +29,58 @@ LIFT = 0.15
 GRASP_TOLERANCE = 0.03
 
 
-#: Objects are held this far below their top, so little of them stands above the hand: right above
-#: the tray the forearm slopes up over the object from the wrist, and would hit a tall object's top.
-GRASP_BELOW_TOP = 0.02
-#: Half the fingers' height, and half the palm's: a flat object is held with the palm's lower edge (it
-#: reaches lower than the fingers) just above the surface it lies on.
-FINGER_HALF = 0.018
-PALM_HALF = 0.03
+#: Half the fingers' height (a level hand), for checking they overlap what they close on.
+FINGER_HALF = robot.FINGER_WIDTH / 2
+#: How high above its spot (m) a hand pointing down comes in over an object, and leaves.
+TOP_RISE = 0.12
+#: A finger stopped at least this far (m) short of where it was told to close is resting on something.
+BLOCKED = 0.001
 
 
-def grasp_height(half_height: float) -> float:
-    """Where the hand holds an object, above its centre: near the top, but never with the fingers
-    below the surface it stands on."""
-    return max(half_height - GRASP_BELOW_TOP, PALM_HALF + 0.004 - half_height)
+#: The tray's inside (between the torso, the front rim and the side rims), in the base frame (m).
+TRAY_BACK = TRAY[0] - 0.01 - robot.TRAY_HALF[0]
+TRAY_FRONT = TRAY[0] - 0.01 + robot.TRAY_HALF[0] - 0.005
+TRAY_SIDE = robot.TRAY_HALF[1] - 0.005
 
 
-def tray_point(env: HomeEnv, half_height: float) -> tuple[float, float, float]:
-    """Where the grasp site goes to stand a held object on the tray."""
-    return base_point(env.base_pose(), TRAY[0], TRAY[1], TRAY_TOP + half_height + grasp_height(half_height) + 0.005)
+def tray_lie(length: float, width: float) -> tuple[float, float, float]:
+    """How an object held from above lies on the tray: the angle (rad) of its long side from the
+    base's forward axis, and its extents across and along the base. Across the tray, inside the rims
+    where it fits; turned diagonally where only that keeps it inside (a lid balanced on both rims by a
+    few millimetres tips off); else across, resting on the side rims."""
+    inside_across, inside_depth = 2 * TRAY_SIDE, TRAY_FRONT - TRAY_BACK
+    if length <= inside_across and width <= inside_depth:
+        return math.pi / 2, length, width
+    diagonal = (length + width) / math.sqrt(2)
+    if length < inside_across + 0.04 and diagonal <= min(inside_across, inside_depth) - 0.004:
+        return math.pi / 4, diagonal, diagonal
+    return math.pi / 2, length, width
 
 
-def on_tray(env: HomeEnv, object_id: str) -> bool:
-    """The object stands on the tray: its centre over the plate, its bottom on the plate."""
+def tray_height(length_across: float, depth: float) -> float:
+    """The height (m) of a carried object's underside on the tray: on the plate when it fits between
+    the rims, else on the rims' tops."""
+    inside = length_across <= 2 * TRAY_SIDE and depth <= TRAY_FRONT - TRAY_BACK
+    return TRAY_TOP + (0.0 if inside else robot.TRAY_RIM)
+
+
+def tray_point(env: HomeEnv, half_height: float, hold: float, underside: float = TRAY_TOP,
+               short: float = 0.0, depth: float = 0.0) -> tuple[float, float, float]:
+    """Where the grasp site goes to stand a held object (held ``hold`` above its centre, ``short`` of
+    its axis towards the torso, ``depth`` deep along the base) on the tray: its centre on the tray's
+    spot, or as near it as keeps it clear of the torso and the front rim."""
+    x = float(np.clip(TRAY[0], TRAY_BACK + depth / 2 + 0.003, max(TRAY_FRONT - depth / 2 - 0.003, TRAY_BACK + depth / 2 + 0.003)))
+    return base_point(env.base_pose(), x - short, TRAY[1], underside + half_height + hold + 0.005)
+
+
+def on_tray(env: HomeEnv, object_id: str, half_height: float) -> bool:
+    """The object stands on the tray: its centre over the plate, its bottom on the plate (or its rims)."""
     pos, _ = env.object_pose(object_id)
     x, y, yaw = env.base_pose()
     c, s = math.cos(yaw), math.sin(yaw)
     u, v = c * (pos[0] - x) + s * (pos[1] - y), -s * (pos[0] - x) + c * (pos[1] - y)
-    h = env.home.object(object_id).kind.half_height
     return (abs(u - (TRAY[0] - 0.01)) <= robot.TRAY_HALF[0] and abs(v) <= robot.TRAY_HALF[1]
-            and abs(pos[2] - (TRAY_TOP + h)) < 0.03)
+            and abs(pos[2] - (TRAY_TOP + half_height)) < 0.03)
 
 
 
@@ -107,10 +131,14 @@ def via(env: HomeEnv, target: Sequence[float], *, duration: float = 0.5) -> bool
     high: ``_tray_torso``)."""
     torso = _tray_torso(env, target) if _over_base(env, target) else None
     points = _approaches(env, target)
-    for k, (point, t) in enumerate([(points[0], 0.8)] + [(p, 0.4) for p in points[1:]] + [(target, duration)]):
+    legs = [(points[0], 0.8)] + [(p, 0.4) for p in points[1:]] + [(target, duration)]
+    for k, (point, t) in enumerate(legs):
         # The tray's first via point is out ahead of the base: any torso height will do there.
         if reach(env, point, t, torso=None if k == 0 else torso) == math.inf:
-            return False
+            # A via point at the edge of the arm's range (a wrist at its limit) is passed by: the
+            # line on to the next one is tried from where the hand is. The target itself is not.
+            if k == len(legs) - 1 or (k == 0 and not _over_base(env, target)):
+                return False
     return True
 
 
@@ -122,43 +150,98 @@ def back_off(env: HomeEnv, target: Sequence[float]) -> None:
         reach(env, point, 0.4)
 
 
-def between_fingers(env: HomeEnv, object_id: str, tolerance: float = GRASP_TOLERANCE) -> bool:
+def between_fingers(env: HomeEnv, object_id: str, half_height: float, tolerance: float = GRASP_TOLERANCE) -> bool:
     """The grasp site is within ``tolerance`` of the object's vertical axis and the fingers overlap it
     in height: closing the fingers there closes them on the object."""
     pos, _ = env.object_pose(object_id)
     site, _ = env.grasp_site_pose()
-    h = env.home.object(object_id).kind.half_height
-    return math.hypot(*(site[:2] - pos[:2])) <= tolerance and abs(site[2] - pos[2]) <= h + FINGER_HALF - 0.004
+    return math.hypot(*(site[:2] - pos[:2])) <= tolerance and abs(site[2] - pos[2]) <= half_height + FINGER_HALF - 0.004
 
 
-def grasp_at(env: HomeEnv, object_id: str, seen_at: Sequence[float]) -> bool:
-    """Reach for the object where it was seen (from the side, hand level), close, hold if within reach."""
-    gripper(env, robot.GRIPPER_OPEN, 0.1)
+def fingertips_around(env: HomeEnv, object_id: str, half_height: float, tolerance: float = GRASP_TOLERANCE) -> bool:
+    """Pointing down: the grasp site is within ``tolerance`` of the object's vertical axis and the
+    fingertips are below its top (not yet below its underside)."""
+    pos, _ = env.object_pose(object_id)
+    site, _ = env.grasp_site_pose()
+    tips = site[2] - robot.FINGER_TIP
+    return (math.hypot(*(site[:2] - pos[:2])) <= tolerance
+            and pos[2] - half_height - 0.01 <= tips <= pos[2] + half_height - 0.003)
+
+
+def fingers_blocked(env: HomeEnv, close: float) -> bool:
+    """Both fingers stopped short of where they were told to close: each rests on the object."""
+    return all(env.joint(j) >= close + BLOCKED for j in robot.FINGER_JOINTS)
+
+
+def grasp_at(env: HomeEnv, object_id: str, seen_at: Sequence[float], half_height: float, opening: float,
+             close: float, short: float = 0.0) -> bool:
+    """Reach for the object where it was seen (from the side, hand level, fingers at ``opening``),
+    close to ``close``, and hold it if the fingers really closed on it. ``short``: how far short of
+    the object's axis ``seen_at`` is (a wide object is held nearer its near side)."""
+    gripper(env, opening, 0.1)
     if not via(env, seen_at):
         return False
     # Fingers close onto the object's sides; the weld is made only if it is really between them.
-    gripper(env, min(robot.GRIPPER_OPEN, env.home.object(object_id).kind.size[1] / 2 - 0.003))
-    if not between_fingers(env, object_id):
+    gripper(env, close)
+    if not between_fingers(env, object_id, half_height, GRASP_TOLERANCE + short) or not fingers_blocked(env, close):
         return False
-    return env.grasp(object_id, max_distance=env.home.object(object_id).kind.half_height + GRASP_TOLERANCE)
+    return env.grasp(object_id, max_distance=half_height + GRASP_TOLERANCE + short)
 
 
-def lift_off(env: HomeEnv) -> bool:
+def pinch_at(env: HomeEnv, object_id: str, seen_at: Sequence[float], half_height: float, opening: float,
+             close: float, closing: float) -> bool:
+    """Pinch the object from above where it was seen: the hand pointing down and turned so the fingers
+    close along map yaw ``closing``, in from ``TOP_RISE`` straight above; hold it if the fingertips
+    are around it and both fingers closed on it."""
+    gripper(env, opening, 0.1)
+    above = np.asarray(seen_at, dtype=float) + np.array([0.0, 0.0, TOP_RISE])
+    pose = env.base_pose()
+    roll = roll_for(heading_to(pose, above), closing)
+    if reach(env, above, 0.9, pitch=math.pi / 2, roll=roll) == math.inf:
+        return False
+    if reach(env, seen_at, 0.5, roll=roll_for(heading_to(pose, seen_at), closing, near=roll)) == math.inf:
+        return False
+    gripper(env, close)
+    if not fingertips_around(env, object_id, half_height) or not fingers_blocked(env, close):
+        return False
+    return env.grasp(object_id, max_distance=half_height + GRASP_TOLERANCE)
+
+
+def lift_off(env: HomeEnv, height: float | None = None) -> bool:
     """Lift the held object straight up off what it stands on (over the tray with the torso high)."""
     site = env.grasp_site_pose()[0]
     over = _over_base(env, site)
-    lift = site + np.array([0.0, 0.0, TRAY_RISE if over else LIFT])
-    return reach(env, lift, 0.4, torso=_tray_torso(env, site) if over else None) < 0.03
+    lift = site + np.array([0.0, 0.0, height if height is not None else TRAY_RISE if over else LIFT])
+    return reach(env, lift, 0.4, torso=_tray_torso(env, site) if over and not _pointing_down(env) else None) < 0.03
 
 
-def put_down(env: HomeEnv, target: Sequence[float], lift: bool = True) -> bool:
+def _pointing_down(env: HomeEnv) -> bool:
+    return abs(hand_pitch(env) - math.pi / 2) < 0.05
+
+
+def put_down(env: HomeEnv, target: Sequence[float], lift: bool = True, opening: float = robot.GRIPPER_OPEN) -> bool:
     """Carry the held object to ``target`` (from the side), let go there and back off."""
     if lift:
         lift_off(env)
     if not via(env, target):
         return False
     env.release()
-    gripper(env, robot.GRIPPER_OPEN, 0.2)
+    gripper(env, opening, 0.2)
     back_off(env, target)
     return True
 
+
+def set_down_from_above(env: HomeEnv, target: Sequence[float], closing: float, opening: float) -> bool:
+    """Carry the object held from above to straight over ``target``, turned so the fingers close along
+    map yaw ``closing``, lower it there, let go (fingers to ``opening``) and leave straight up."""
+    pose = env.base_pose()
+    above = np.asarray(target, dtype=float) + np.array([0.0, 0.0, TOP_RISE])
+    roll = roll_for(heading_to(pose, above), closing, near=float(env.data.ctrl[actuator(env, robot.ARM_JOINTS[-1])]))
+    if reach(env, above, 0.9, roll=roll) == math.inf:
+        return False
+    if reach(env, target, 0.5, roll=roll_for(heading_to(pose, target), closing, near=roll)) > GRASP_TOLERANCE:
+        return False
+    env.release()
+    gripper(env, opening, 0.2)
+    reach(env, above, 0.4)
+    return True

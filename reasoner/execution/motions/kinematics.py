@@ -14,11 +14,17 @@ Pose = tuple[float, float, float]
 SHOULDER = (robot.BASE_TO_TORSO[0] + robot.TORSO_TO_SHOULDER[0], robot.BASE_TO_TORSO[2] + robot.TORSO_TO_SHOULDER[2])
 _LIMITS = {"shoulder_pan_joint": (-1.8, 1.8), "shoulder_lift_joint": (-1.5, 1.7), "elbow_flex_joint": (-3.0, 3.0),
            "wrist_flex_joint": robot.WRIST_FLEX_RANGE}
+#: The wrist roll's joint limit, less a margin.
+ROLL_LIMIT = 3.0
 
 
 def solve_level(base: Pose, target: Sequence[float], near: Sequence[float] | None = None,
-                torso: float | None = None, elbow: str | None = None) -> tuple[float, ...] | None:
-    """Torso + arm joints that put the grasp site at ``target`` with the hand level (fingers horizontal).
+                torso: float | None = None, elbow: str | None = None, pitch: float = 0.0,
+                roll: float = 0.0) -> tuple[float, ...] | None:
+    """Torso + arm joints that put the grasp site at ``target`` with the hand level (fingers horizontal),
+    or pitched down by ``pitch`` (pi/2: pointing straight down, for a pinch from above) and rolled by
+    ``roll`` about its own axis (pointing down, that turns the fingers about the vertical:
+    ``closing_yaw``).
 
     Why not ``sim.reach.solve_reach``: it solves position only, so a held bottle would tilt and fall
     over when set down. With the wrist flexed against the shoulder and elbow (and no roll) the hand
@@ -35,12 +41,15 @@ def solve_level(base: Pose, target: Sequence[float], near: Sequence[float] | Non
     pan = math.remainder(heading - yaw, 2 * math.pi)
     if not _LIMITS["shoulder_pan_joint"][0] <= pan <= _LIMITS["shoulder_pan_joint"][1]:
         return None
-    rho = math.hypot(target[0] - sx, target[1] - sy) - robot.HAND
+    # The wrist is HAND back along the hand from the grasp site: behind it when level, above it
+    # when pointing down.
+    rho = math.hypot(target[0] - sx, target[1] - sy) - robot.HAND * math.cos(pitch)
+    lift = robot.HAND * math.sin(pitch)
     l1, l2 = robot.UPPER_ARM, robot.FOREARM
     best, best_score = None, math.inf
     heights = np.linspace(robot.TORSO_RANGE[0], robot.TORSO_RANGE[1], 21) if torso is None else [torso]
     for torso in heights:
-        h = target[2] - (SHOULDER[1] + torso)
+        h = target[2] + lift - (SHOULDER[1] + torso)
         d = math.hypot(rho, h)
         if not 0.12 < d < (l1 + l2) * 0.985:
             continue
@@ -52,11 +61,11 @@ def solve_level(base: Pose, target: Sequence[float], near: Sequence[float] | Non
             branches = tuple((0.0 if (b > 0) == (elbow == "high") else 10.0, b) for _, b in branches)
         for penalty, beta in branches:
             alpha = gamma - math.atan2(l2 * math.sin(beta), l1 + l2 * math.cos(beta))
-            wrist = -(alpha + beta)
+            wrist = pitch - (alpha + beta)
             q = {"shoulder_lift_joint": alpha, "elbow_flex_joint": beta, "wrist_flex_joint": wrist}
             if any(not lo <= q[n] <= hi for n, (lo, hi) in _LIMITS.items() if n in q):
                 continue
-            cand = (float(torso), pan, alpha, beta, wrist, 0.0)
+            cand = (float(torso), pan, alpha, beta, wrist, roll)
             score = abs(d - 0.6) + penalty if near is None else float(np.linalg.norm(np.subtract(cand, near)))
             if elbow is not None:
                 score += penalty
@@ -65,7 +74,26 @@ def solve_level(base: Pose, target: Sequence[float], near: Sequence[float] | Non
     return best
 
 
-# Tucked (elbow folded below the shoulder) and working (elbow high, hand level) poses lie on two sides
+
+def closing_yaw(heading: float, roll: float) -> float:
+    """The map yaw of the fingers' closing direction for a hand pointing down, with the arm's plane at
+    ``heading`` (map yaw from the shoulder) and the wrist rolled by ``roll``."""
+    return heading + math.pi / 2 - roll
+
+
+def roll_for(heading: float, closing: float, near: float = 0.0) -> float:
+    """The wrist roll that closes the fingers along map yaw ``closing`` (either way round: the fingers
+    are symmetric) with the arm's plane at ``heading``, the one nearest ``near`` within the joint."""
+    r = heading + math.pi / 2 - closing
+    options = [r + k * math.pi for k in range(-4, 5)]
+    return min((o for o in options if abs(o) <= ROLL_LIMIT), key=lambda o: abs(o - near))
+
+
+def heading_to(base: Pose, point: Sequence[float]) -> float:
+    """The map yaw from the shoulder of a base at ``base`` to ``point``: the arm's plane."""
+    x, y, yaw = base
+    sx, sy = x + math.cos(yaw) * SHOULDER[0], y + math.sin(yaw) * SHOULDER[0]
+    return math.atan2(point[1] - sy, point[0] - sx)
 
 
 def base_point(pose: Pose, u: float, v: float, z: float) -> tuple[float, float, float]:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from mcap_ros2.reader import read_ros2_messages
 
-from reasoner.execution import checks
+from reasoner.execution import checks, grasps
 from reasoner.execution.motions import grasping, kinematics
 from reasoner.execution.action_log import ActionLog
 from reasoner.execution.mujoco_executor import MujocoExecutor
@@ -56,7 +56,8 @@ def test_drive_and_grasp_under_physics(env, tmp_path) -> None:
     x, y, _ = env.base_pose()
     assert abs(x - 6.0) < 0.05 and abs(y - 1.45) < 0.05
     seen, _ = env.object_pose("bottle_1")
-    assert grasping.grasp_at(env, "bottle_1", seen)
+    grasp = grasps.choose_grasp("cylinder", (0.07, 0.25))
+    assert grasping.grasp_at(env, "bottle_1", seen + [0.0, 0.0, grasp.hold], 0.125, grasp.opening, grasp.close)
     assert env.held == "bottle_1"
     log.close()
     msgs = [json.loads(m.ros_msg.data) for m in read_ros2_messages(str(tmp_path / "actions.mcap"), topics=["/tidy/actions"])]

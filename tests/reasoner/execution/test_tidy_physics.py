@@ -8,7 +8,8 @@ import math
 import pytest
 
 from reasoner.execution import checks
-from reasoner.execution.sim_task import task_from_sim, tidy_in_sim
+from reasoner.execution.free_place import free_place_point
+from reasoner.execution.sim_task import fill_region, task_from_sim, tidy_in_sim
 from reasoner.execution.statemachine import Outcome
 from sim.env import HomeEnv
 
@@ -68,18 +69,19 @@ def test_action_log_records_the_failures_and_their_outcomes(recovered) -> None:
 
 
 def test_full_preferred_shelf_falls_back_to_the_next_candidate(tmp_path) -> None:
-    # The KB believes shelf 1 free (so the plan puts the bottle there), but in the home a cake and
-    # two bowls leave no room for it: the place finds it so, and the fallback branch takes shelf 2.
-    env = _env({"bottle_1": ("coffee_table_top", 0.0, -0.08), "cake_1": ("fridge_shelf_1", 0.0, 0.0),
-                "bowl_1": ("fridge_shelf_1", -0.2, 0.0), "bowl_2": ("fridge_shelf_1", 0.2, 0.0)})
+    # The KB believes shelf 1 free (so the plan puts the bottle there), but in the home a cake, bowls
+    # and more leave no room for it: the place finds it so, and the fallback branch takes shelf 2.
+    env = _env({"bottle_1": ("coffee_table_top", 0.0, -0.08)})
     try:
+        filled = fill_region(env, "fridge_shelf_1", "bottle_1", keep=["bottle_1"])
+        assert filled[:2] == ["cake_1", "bowl_1"] and free_place_point(env, "fridge_shelf_1", "bottle_1") is None
         result = tidy_in_sim(env, task_from_sim(env, {"bottle_1": FRIDGE_FIRST}), tmp_path)
         places = [(args[2], o) for a, args, o in _steps(result) if a == "place"]
         assert places == [("fridge_shelf_1", Outcome.PRECONDITION_FAILED), ("fridge_shelf_2", Outcome.SUCCEEDED)]
         assert result.succeeded, result.checks
         assert checks.resting_in(env, "bottle_1", env.home.region("fridge_shelf_2"))
         assert all(checks.in_region(env.home.region("fridge_shelf_1"), env.object_pose(o)[0])
-                   for o in ("cake_1", "bowl_1", "bowl_2"))  # nothing was pushed out to make room
+                   for o in filled)  # nothing was pushed out to make room
         assert env.door_angle("fridge_door") < checks.DOOR_SHUT
     finally:
         env.close()

@@ -8,10 +8,12 @@ notes and tags are used for the per-tag report alone. Prints, for the shipped se
 
 - the development split, beside a commonsense-only and a nearest-example baseline, per tag;
 - leave-one-scenario-out on the development split: for each scenario, the settings of the grid
-  (``reasoner.tidybot.GRID``) that score best on the other 23 answer it;
+  (``reasoner.tidybot.GRID``) that score best on the other 23 (and the Housekeep homes) answer it;
 - cross-validation on homes generated from Housekeep (``benchmarks/scenarios/housekeep.yml``, made by
-  scripts/generate_housekeep_scenarios.py): per fold, the settings best on the other folds answer the
-  fold, with the fold's objects hidden from the commonsense priors (``lexicon.held_out``);
+  scripts/generate_housekeep_scenarios.py): per fold, the settings best on the other folds (and the dev
+  split) answer the fold, with the fold's objects hidden from the commonsense priors (``lexicon.held_out``);
+- the settings chosen on everything (the mean of the dev and Housekeep scores), which should be the shipped
+  ones;
 - the time to answer a scenario (mean over the split: a first pass, then with the caches warm).
 
 The last line is ``accuracy: 0.NNN`` (the shipped settings on the development split).
@@ -92,31 +94,45 @@ def grid_scores(scenarios: list[dict], grid: list[tidybot.Settings]) -> list[lis
     return out
 
 
-def _best(acc: list[list[float]], train: list[int], grid: list[tidybot.Settings]) -> int:
-    """The settings best on these scenarios; ties go to the shipped settings, then to the grid's order."""
-    means = [sum(a[i] for i in train) / len(train) for a in acc]
+def _means(acc: list[list[float]], idx: list[int]) -> list[float]:
+    return [sum(a[i] for i in idx) / len(idx) if idx else 0.0 for a in acc]
+
+
+def _best(means: list[float], grid: list[tidybot.Settings]) -> int:
+    """The settings of the highest score; ties go to the shipped settings, then to the grid's order."""
     top = max(means)
     tied = [g for g, m in enumerate(means) if m >= top - 1e-12]
     return next((g for g in tied if grid[g] == tidybot.DEFAULT), tied[0])
 
 
-def leave_one_out(acc: list[list[float]], grid: list[tidybot.Settings]) -> tuple[float, Counter]:
+def _choose(parts: list[list[float]]) -> list[float]:
+    """The selection criterion: the mean of the collections' scores (each a list over the grid)."""
+    return [sum(p[g] for p in parts) / len(parts) for g in range(len(parts[0]))]
+
+
+def leave_one_out(acc: list[list[float]], grid: list[tidybot.Settings],
+                  other: list[float] | None = None) -> tuple[float, Counter]:
+    """Each scenario answered by the settings best on the rest (beside ``other``'s scores, when given)."""
     n = len(acc[0])
     picks: Counter = Counter()
     total = 0.0
     for i in range(n):
-        g = _best(acc, [j for j in range(n) if j != i], grid)
+        rest = _means(acc, [j for j in range(n) if j != i])
+        g = _best(_choose([rest, other]) if other else rest, grid)
         picks[g] += 1
         total += acc[g][i]
     return total / n, picks
 
 
-def cross_validate(acc: list[list[float]], folds: list[object], grid: list[tidybot.Settings]) -> tuple[float, Counter]:
+def cross_validate(acc: list[list[float]], folds: list[object], grid: list[tidybot.Settings],
+                   other: list[float] | None = None) -> tuple[float, Counter]:
+    """Each fold answered by the settings best on the other folds (beside ``other``'s scores, when given)."""
     picks: Counter = Counter()
     total = 0.0
     for f in sorted(set(folds), key=str):
         test = [i for i, x in enumerate(folds) if x == f]
-        g = _best(acc, [i for i, x in enumerate(folds) if x != f], grid)
+        rest = _means(acc, [i for i, x in enumerate(folds) if x != f])
+        g = _best(_choose([rest, other]) if other else rest, grid)
         picks[g] += 1
         total += sum(acc[g][i] for i in test)
     return total / len(folds), picks
@@ -167,27 +183,29 @@ def main(argv: list[str] | None = None) -> int:
     for tag in sorted(by_tag):
         print(f"  ours on '{tag}' ({len(by_tag[tag])}): {sum(by_tag[tag]) / len(by_tag[tag]):.3f}")
     grid = list(tidybot.GRID)
+    # A design is chosen by the mean of its development and Housekeep scores; each figure below re-chooses
+    # with the part it reports on held out (one dev scenario, one Housekeep fold).
+    dev = grid_scores(scenarios, grid)
+    hk = grid_scores(housekeep, grid) if housekeep else None
+    dev_means, hk_means = _means(dev, list(range(len(scenarios)))), _means(hk, list(range(len(housekeep)))) if hk else None
+    chosen = grid[_best(_choose([dev_means, hk_means]) if hk_means else dev_means, grid)]
     if len(scenarios) > 1:
-        acc = grid_scores(scenarios, grid)
-        loso, picks = leave_one_out(acc, grid)
-        print(f"leave-one-scenario-out ({len(scenarios)} folds, settings chosen on the rest): {loso:.3f}"
+        loso, picks = leave_one_out(dev, grid, hk_means)
+        print(f"leave-one-scenario-out ({len(scenarios)} folds, settings chosen on the rest"
+              f"{' and the Housekeep homes' if hk else ''}): {loso:.3f}"
               f"  (chose: {', '.join(f'{grid[g].label()} x{n}' for g, n in picks.most_common())})")
-        if args.grid:
-            for g, settings in enumerate(grid):
-                print(f"    dev, {settings.label()}: {sum(acc[g]) / len(acc[g]):.3f}")
-    if housekeep:
-        hk = grid_scores(housekeep, grid)
+    if hk is not None and hk_means is not None:
         folds = [s.get("fold") for s in housekeep]
-        cv, picks = cross_validate(hk, folds, grid)
-        shipped = hk[grid.index(tidybot.DEFAULT)]
+        cv, picks = cross_validate(hk, folds, grid, dev_means)
+        shipped = hk_means[grid.index(tidybot.DEFAULT)]
         print(f"housekeep cross-validation ({len(housekeep)} scenarios, {len(set(folds))} folds, fold objects hidden "
-              f"from the priors): {cv:.3f}; shipped settings {sum(shipped) / len(shipped):.3f}"
+              f"from the priors; settings chosen on the other folds and the dev split): {cv:.3f}; shipped settings "
+              f"{shipped:.3f}; without rules {hk_means[0]:.3f}"
               f"  (chose: {', '.join(f'{grid[g].label()} x{n}' for g, n in picks.most_common())})")
-        hk_cs = grid_scores(housekeep, [tidybot.Settings(rule_weight=0.0)])
-        print(f"  housekeep, similarity and commonsense without rules: {sum(hk_cs[0]) / len(hk_cs[0]):.3f}")
-        if args.grid:
-            for g, settings in enumerate(grid):
-                print(f"    housekeep, {settings.label()}: {sum(hk[g]) / len(hk[g]):.3f}")
+    print(f"chosen on everything: {chosen.label()}{'' if chosen == tidybot.DEFAULT else ' (NOT the shipped settings)'}")
+    if args.grid:
+        for g, settings in enumerate(grid):
+            print(f"    {settings.label()}: dev {dev_means[g]:.3f}" + (f", housekeep {hk_means[g]:.3f}" if hk_means else ""))
     print(f"time per scenario: {cold:.1f} ms (mean, first pass over the split), {warm:.1f} ms (second pass)")
     print(f"accuracy: {mean['ours']:.3f}")
     return 0

@@ -170,6 +170,12 @@ class WordNetNouns:
         )
         return lemmas, hypernyms
 
+    @lru_cache(maxsize=65536)
+    def lexfile(self, offset: int) -> int:
+        """The synset's lexicographer file number (6: noun.artifact, 13: noun.food, 20: noun.plant, ...)."""
+        self._fh.seek(offset)
+        return int(self._fh.readline().split(maxsplit=2)[1])
+
     def senses(self, lemma: str) -> list[int]:
         return self._index.get(lemma, [])
 
@@ -268,6 +274,13 @@ def held_out(names: Iterable[str]) -> Iterator[None]:
         _HELD_OUT = before
 
 
+@lru_cache(maxsize=16)
+def _housekeep_embeddings(held_out: frozenset[str]) -> tuple[list[str], np.ndarray]:
+    """The Housekeep object names (less the held-out ones) and their embeddings, one row each."""
+    names = sorted(n for n in housekeep_priors()["placements"] if n not in held_out)
+    return names, embed([n.replace("_", " ") for n in names])
+
+
 def commonsense_prior(objects: Sequence[str], classes: Sequence[str | None], k: int = 3) -> np.ndarray:
     """Housekeep strength of each object (row) on each furniture class (column; None -> 0).
 
@@ -275,8 +288,8 @@ def commonsense_prior(objects: Sequence[str], classes: Sequence[str | None], k: 
     averaged, weighted by similarity.
     """
     priors = housekeep_priors()["placements"]
-    hk_names = sorted(n for n in priors if n not in _HELD_OUT)
-    sim = embed([normalise(o) for o in objects]) @ embed([n.replace("_", " ") for n in hk_names]).T
+    hk_names, hk_matrix = _housekeep_embeddings(_HELD_OUT)
+    sim = embed([normalise(o) for o in objects]) @ hk_matrix.T
     out = np.zeros((len(objects), len(classes)), dtype=np.float64)
     for row in range(len(objects)):
         top = np.argsort(-sim[row])[:k]
@@ -292,8 +305,9 @@ def commonsense_prior(objects: Sequence[str], classes: Sequence[str | None], k: 
 
 
 def prefetch(names: Sequence[str]) -> None:
-    """Embed every form of these names in one batch (many small encode calls cost more than one big one)."""
-    texts = {normalise(n) for n in names}
+    """Embed every form of these names, and the Housekeep names the priors compare them with, in one batch
+    (many small encode calls cost more than one big one)."""
+    texts = {normalise(n) for n in names} | {n.replace("_", " ") for n in housekeep_priors()["placements"]}
     if has_wordnet():
         texts |= {category_text(n) for n in names}
     embed(sorted(texts))

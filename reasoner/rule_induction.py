@@ -42,6 +42,9 @@ SENSES: int | str = 1
 #: Senses in_context chooses among, and the lead (in informativeness summed over the home's names) that a
 #: later sense needs over the first.
 CONTEXT_SENSES = 3
+#: WordNet lexicographer files of what a home keeps: noun.artifact, noun.communication (books, letters),
+#: noun.food, noun.substance (flour, detergent).
+HOUSEHOLD_LEXFILES = frozenset({6, 10, 13, 27})
 CONTEXT_MARGIN = 0.5
 _STOPWORDS = frozenset({"a", "an", "and", "of", "the", "with", "for", "in", "on", "to", "set", "pack", "bag", "box",
                         "case", "jar", "can", "bottle", "piece", "slice"})
@@ -131,7 +134,9 @@ def _split(words: list[str], senses: int = 1) -> tuple[list[str], list[int]]:
     if wn is None:
         return words, []
     for i in range(len(words)):
-        for form in lexicon._noun_forms("_".join(words[i:])):
+        # "wine glass" is WordNet's "wineglass": a compound may be written as one word
+        joined = ["_".join(words[i:])] + (["".join(words[i:])] if len(words) - i > 1 else [])
+        for form in (f for j in joined for f in lexicon._noun_forms(j)):
             found = wn.senses(form)
             if found:
                 return words[:i], found[:senses]
@@ -177,12 +182,26 @@ def head_senses(name: str, limit: int = CONTEXT_SENSES) -> int:
     return len(_split(lexicon.tokens(lexicon.normalise(name)), limit)[1])
 
 
+def household_sense(name: str) -> int:
+    """Which of the head noun's first ``CONTEXT_SENSES`` senses a household object most likely means: the first
+    in WordNet's lexicographer files of things a home keeps (``HOUSEHOLD_LEXFILES``: artifacts, food,
+    substances, documents), else the first. WordNet's most frequent sense of "peach" is the tree, of
+    "banana" the plant, of "stuffed animal" ... an animal; a home's peach is the fruit."""
+    wn = lexicon._wordnet()
+    heads = _split(lexicon.tokens(lexicon.normalise(name)), CONTEXT_SENSES)[1]
+    if wn is None or not heads:
+        return 0
+    return next((i for i, h in enumerate(heads) if wn.lexfile(h) in HOUSEHOLD_LEXFILES), 0)
+
+
 def in_context(names: Sequence[str], senses: int | str = SENSES) -> dict[str, frozenset[Concept]]:
-    """The concepts of each name of one home. ``senses``: a number (the first senses of each head noun) or
-    ``"context"``: for each name the sense (of its first ``CONTEXT_SENSES``) whose categories the home's
+    """The concepts of each name of one home. ``senses``: a number (the first senses of each head noun),
+    ``"household"`` (:func:`household_sense`) or ``"context"``: for each name the sense (of its first ``CONTEXT_SENSES``) whose categories the home's
     other names share most, weighted by informativeness (a pantry's "oats" are food, not a grass; "peaches"
     beside apples are fruit, not trees). A sense needs a clear lead to displace the first, more frequent one."""
     unique = list(dict.fromkeys(names))
+    if senses == "household":
+        return {n: concepts(n, 1, household_sense(n)) for n in unique}
     if senses != "context":
         return {n: concepts(n, int(senses)) for n in unique}
     options = {n: [concepts(n, 1, i) for i in range(max(1, head_senses(n)))] for n in unique}
@@ -251,4 +270,4 @@ def _reference_counts() -> tuple[dict[str, int], int]:
 
 
 __all__ = ["Concept", "Rule", "concepts", "induce", "summary", "best_rule", "MIN_COVER", "FULL_DEPTH",
-           "MIN_DEPTH", "SENSES", "in_context", "head_senses", "CONTEXT_SENSES", "CONTEXT_MARGIN"]
+           "MIN_DEPTH", "SENSES", "in_context", "head_senses", "household_sense", "HOUSEHOLD_LEXFILES", "CONTEXT_SENSES", "CONTEXT_MARGIN"]

@@ -40,21 +40,21 @@ class Settings:
     """The design choices that cross-validation compares (benchmarks/tidybot.py --grid)."""
 
     rule_weight: float = 0.5  # a covering rule's strength (about 1) against the similarity score (0.3 .. 1)
-    senses: int | str = 1  # WordNet senses of a head noun that give categories, or "context"
+    senses: int | str = 1  # WordNet senses of a head noun that give categories, "household" or "context"
     min_cover: int = rule_induction.MIN_COVER  # examples a rule must cover to count
 
     def label(self) -> str:
         if not self.rule_weight:
             return "no rules"
-        senses = "senses by context" if self.senses == "context" else \
-            f"{self.senses} sense{'s' if self.senses != 1 else ''}"
+        senses = {"context": "senses by context", "household": "household senses"}.get(
+            str(self.senses), f"{self.senses} sense{'s' if self.senses != 1 else ''}")
         return f"rules x{self.rule_weight:g}, {senses}, cover >= {self.min_cover}"
 
 
 DEFAULT = Settings()
 #: The settings that cross-validation chooses among (the shipped ones included).
 GRID: tuple[Settings, ...] = (Settings(rule_weight=0.0),) + tuple(
-    Settings(rule_weight=w, senses=n, min_cover=c) for w in (0.25, 0.5, 1.0) for n in (1, 2, "context")
+    Settings(rule_weight=w, senses=n, min_cover=c) for w in (0.25, 0.5, 1.0) for n in (1, "household", "context")
     for c in (1, 2))
 
 

@@ -91,6 +91,26 @@ def test_benchmark_last_line_on_any_scenario_file(tmp_path: Path, bench, capsys)
 def test_dev_split_beats_baselines(bench) -> None:
     scores = bench.evaluate(bench.load_scenarios(DEV))
     mean = {k: sum(v) / len(v) for k, v in scores.items()}
-    assert mean["ours"] >= 0.85  # 0.882 when written
+    assert mean["ours"] >= 0.88  # 0.892 when written (0.882 before the induced rules)
     assert mean["ours"] > mean["commonsense"] + 0.3
     assert mean["ours"] >= mean["nearest"]
+
+
+def test_benchmark_reports_loso_housekeep_cv_tags_and_time(tmp_path: Path, bench, capsys) -> None:
+    def scenario(fold, seen, unseen):
+        return {"fold": fold, "receptacles": ["fridge", "bookshelf"], "seen_placements": seen,
+                "unseen_objects": [o for o, _ in unseen], "unseen_placements": unseen, "tags": ["category"]}
+
+    dev = [scenario(None, [["milk", "fridge"], ["novel", "bookshelf"]], [["cheese", "fridge"]]),
+           scenario(None, [["butter", "fridge"], ["atlas", "bookshelf"]], [["dictionary", "bookshelf"]])]
+    homes = [scenario(0, [["yogurt", "fridge"], ["magazine", "bookshelf"]], [["eggs", "fridge"]]),
+             scenario(1, [["juice", "fridge"], ["textbook", "bookshelf"]], [["comic book", "bookshelf"]])]
+    (tmp_path / "dev.yml").write_text(yaml.safe_dump(dev))
+    (tmp_path / "homes.yml").write_text(yaml.safe_dump({"provenance": {}, "scenarios": homes}))
+    assert bench.main(["--scenarios", str(tmp_path / "dev.yml"), "--housekeep", str(tmp_path / "homes.yml")]) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"^leave-one-scenario-out \(2 folds.*\): [01]\.\d{3}", out, re.M)
+    assert re.search(r"^housekeep cross-validation \(2 scenarios, 2 folds.*\): [01]\.\d{3}", out, re.M)
+    assert re.search(r"^  ours on 'category' \(2\): [01]\.\d{3}$", out, re.M)
+    assert re.search(r"^time per scenario: [\d.]+ ms", out, re.M)
+    assert re.fullmatch(r"accuracy: [01]\.\d{3}", out.strip().splitlines()[-1])

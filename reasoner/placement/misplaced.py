@@ -164,7 +164,9 @@ class MisplacedContext:
         itself: learned from its own sightings, an object left somewhere odd makes its spot look usual
         (a component of its own, or a wider one drawn over to it) and its region one the class is seen in.
         The held-out contexts are kept, one per patrol."""
-        if episode is None or self.excluded is not None or not (self.memory().episodes == episode).any():
+        if self.excluded is not None:  # a held-out context: ask the one it was made from
+            return self if episode == self.excluded else self._base.without(episode)
+        if episode is None or not (self.memory().episodes == episode).any():
             return self
         if not hasattr(self, "_held_out"):
             self._held_out: dict[str, MisplacedContext] = {}
@@ -178,7 +180,7 @@ class MisplacedContext:
             usual = {c: {r for r, _ in (next(regions) for _ in means[c]) if r} for c in places}
             held = MisplacedContext({c: f.probability() for c, f in places.items()}, self.portable, usual,
                                     self.locator, self.store, excluded=episode)
-            held._window, held._memory = self.window(), self.memory()
+            held._window, held._memory, held._base = self.window(), self.memory(), self
             if hasattr(self, "_lookalikes"):
                 held._lookalikes = self._lookalikes
             if hasattr(self, "_patrols"):

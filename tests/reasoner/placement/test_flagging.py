@@ -99,3 +99,14 @@ def test_a_sighting_inside_furniture_rests_in_its_nearest_region(memory):
     assert locator.resting_region(table, center) == table  # a region is where it rests
     floor = locator.regions([[4.0, 3.0, 0.75]])[0][0]
     assert locator.resting_region(floor, [4.0, 3.0, 0.75]) == floor  # the room is no furniture
+
+
+def test_held_out_contexts_are_per_patrol(memory):
+    """Each patrol of the models' memory is judged without itself alone, whichever context asks."""
+    store, truth = memory
+    ctx = MisplacedContext.load(store)
+    last, before = (ctx.episode(p["id"]) for p in (truth["patrols"][-1], truth["patrols"][-2]))
+    held = ctx.without(last)
+    assert held is not ctx and held.excluded == last and held.without(last) is held
+    assert held.without(before) is ctx.without(before) and ctx.without(before).excluded == before
+    assert ctx.without("https://example.org/no-such-patrol") is ctx  # not in memory: the stored facts

@@ -63,34 +63,46 @@ def _prefetch(scenarios: list[dict]) -> None:
     )
 
 
+def _fold_objects(scenarios: list[dict]) -> dict[object, frozenset[str]]:
+    """Per fold of generated scenarios, every object its scenarios name (hidden from the priors while any of
+    them is answered); the dev split has no folds."""
+    out: dict[object, set[str]] = defaultdict(set)
+    for s in scenarios:
+        if s.get("fold") is not None:
+            out[s["fold"]] |= {o for o, _ in [*s["seen_placements"], *s["unseen_placements"]]}
+    return {f: frozenset(v) for f, v in out.items()}
+
+
 def evaluate(scenarios: list[dict], settings: tidybot.Settings = tidybot.DEFAULT) -> dict[str, list[float]]:
     """Per-scenario accuracy for each method."""
     scores: dict[str, list[float]] = defaultdict(list)
     _prefetch(scenarios)
+    hidden = _fold_objects(scenarios)
     for s in scenarios:
-        receptacles, seen, unseen, truth = _parts(s)
-        ours = [p.receptacle for p in tidybot.resolve(receptacles, seen, unseen, settings)]
-        scores["ours"].append(_share(ours, truth, unseen))
-        scores["commonsense"].append(_share(tidybot.resolve_commonsense_only(receptacles, unseen), truth, unseen))
-        scores["nearest"].append(_share(tidybot.resolve_nearest_example(seen, unseen, receptacles), truth, unseen))
+        with lexicon.held_out(hidden.get(s.get("fold"), ())):
+            _score(s, settings, scores)
     return scores
+
+
+def _score(s: dict, settings: tidybot.Settings, scores: dict[str, list[float]]) -> None:
+    receptacles, seen, unseen, truth = _parts(s)
+    ours = [p.receptacle for p in tidybot.resolve(receptacles, seen, unseen, settings)]
+    scores["ours"].append(_share(ours, truth, unseen))
+    scores["commonsense"].append(_share(tidybot.resolve_commonsense_only(receptacles, unseen), truth, unseen))
+    scores["nearest"].append(_share(tidybot.resolve_nearest_example(seen, unseen, receptacles), truth, unseen))
 
 
 def grid_scores(scenarios: list[dict], grid: list[tidybot.Settings]) -> list[list[float]]:
     """acc[g][i]: settings g on scenario i (a generated scenario's fold hidden from the priors)."""
     _prefetch(scenarios)
     out = [[0.0] * len(scenarios) for _ in grid]
-    by_fold: dict[object, list[int]] = defaultdict(list)
+    hidden = _fold_objects(scenarios)
     for i, s in enumerate(scenarios):
-        by_fold[s.get("fold")].append(i)
-    for fold, idx in by_fold.items():
-        hidden = [o for i in idx for o, _ in [*scenarios[i]["seen_placements"], *scenarios[i]["unseen_placements"]]]
-        with lexicon.held_out(hidden if fold is not None else []):
-            for i in idx:
-                receptacles, seen, unseen, truth = _parts(scenarios[i])
-                for g, settings in enumerate(grid):
-                    placed = [p.receptacle for p in tidybot.resolve(receptacles, seen, unseen, settings)]
-                    out[g][i] = _share(placed, truth, unseen)
+        with lexicon.held_out(hidden.get(s.get("fold"), ())):
+            receptacles, seen, unseen, truth = _parts(s)
+            for g, settings in enumerate(grid):
+                placed = [p.receptacle for p in tidybot.resolve(receptacles, seen, unseen, settings)]
+                out[g][i] = _share(placed, truth, unseen)
     return out
 
 
@@ -198,6 +210,9 @@ def main(argv: list[str] | None = None) -> int:
         folds = [s.get("fold") for s in housekeep]
         cv, picks = cross_validate(hk, folds, grid, dev_means)
         shipped = hk_means[grid.index(tidybot.DEFAULT)]
+        base = evaluate(housekeep)
+        print(f"housekeep baselines (fold objects hidden from the priors): commonsense-only "
+              f"{sum(base['commonsense']) / len(housekeep):.3f}, nearest-example {sum(base['nearest']) / len(housekeep):.3f}")
         print(f"housekeep cross-validation ({len(housekeep)} scenarios, {len(set(folds))} folds, fold objects hidden "
               f"from the priors; settings chosen on the other folds and the dev split): {cv:.3f}; shipped settings "
               f"{shipped:.3f}; without rules {hk_means[0]:.3f}"

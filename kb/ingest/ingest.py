@@ -11,11 +11,10 @@ Writing. A log whose graph is already in the store (a re-ingest) is published th
 and one DROP/ADD update, one transaction. A log whose graph is new is bulk-loaded straight into place
 (``Store.write_ntriples``: pyoxigraph's ``bulk_load`` on disk), which is several times faster but is not
 a transaction: if the load fails, the graphs it was loading are dropped again, so the store is as before;
-but a process killed (kill -9, power loss) in the middle of a load can leave a new graph half written,
-with nothing in the store saying so; ingesting the log again replaces it with the whole graph. The
-trade-off is taken because the bulk load is most of what makes a 41-day memory fast to ingest (on
-disk ~4x faster than a transactional load, see benchmarks/ingest.py); a caller that needs crash safety
-for a new log can write it into the store with ``Store.replace_graph`` instead (staged, one transaction).
+and because the graphs it loads are recorded in a journal first, a process killed (kill -9, power loss)
+in the middle of a load leaves nothing behind either: the next open of the store drops the half-written
+graph (see kb.backends.oxigraph_store). The bulk load is most of what makes a 41-day memory fast to
+ingest (on disk ~4x faster than a transactional load, see benchmarks/ingest.py).
 
 Several logs (:func:`ingest_many`) are read in the calling thread and written in batches by two writer
 threads, which pyoxigraph lets run in parallel (it releases the GIL); each log stays all-or-nothing.

@@ -124,7 +124,7 @@ def test_episode_markers_become_episodes(kb_store, fast_log) -> None:
     assert report.episodes == 1
 
 
-def test_cli_ingest_forget_and_errors(tmp_path, fast_log, capsys) -> None:
+def test_cli_ingest_forget_and_errors(tmp_path, fast_log, capsys, objects) -> None:
     path, _ = fast_log
     location = str(tmp_path / "cli-store")
     assert main(["--store", location, "load", "-g", "ontology", str(ROOT / "ontologies/tidy.ttl")]) == 0
@@ -139,7 +139,17 @@ def test_cli_ingest_forget_and_errors(tmp_path, fast_log, capsys) -> None:
     assert len(err) == 1 and re.match(rf"tidykb: error: {re.escape(str(bad))}: truncated.* at offset \d+$", err[0])
     with open_store(location) as store:
         assert store_snapshot(store) == before
-    assert main(["--store", location, "ingest", "--recover", str(bad)]) == 3
+    # One zstd block: a cut inside it leaves no message readable, so --recover refuses it too (exit 1),
+    # rather than writing an empty graph for the log.
+    assert main(["--store", location, "-q", "ingest", "--recover", str(bad)]) == 1
+    assert "nothing in the log could be read" in capsys.readouterr().err
+    with open_store(location) as store:
+        assert store_snapshot(store) == before
+    chunked = tmp_path / "chunked" / "bad.mcap"
+    chunked.parent.mkdir()
+    write_patrol_log(chunked, objects, chunk_size=2048)
+    chunked.write_bytes(chunked.read_bytes()[:chunked.stat().st_size * 2 // 3])
+    assert main(["--store", location, "ingest", "--recover", str(chunked)]) == 3
     assert "lost" in capsys.readouterr().err
     assert main(["--store", location, "memory", "last-seen", "bottle", "-f", "csv"]) == 0
     out = capsys.readouterr().out

@@ -53,10 +53,12 @@ def _footprint_geometry(shape: str, size: Sequence[float], turnable: bool = True
 
 
 def free_place_pose(env: HomeEnv, region_id: str, item: str, geometry: GeometryMap | None = None, *,
-                    turnable: bool = True) -> Pose | None:
+                    turnable: bool = True, into: bool = False) -> Pose | None:
     """The free pose for ``item`` in a region (its centre resting there, and its yaw), nearest the
     front middle; None when the region has no room left for it, which is what "the spot is
-    occupied" means. ``turnable``: the hand can set the object down at any yaw."""
+    occupied" means. ``turnable``: the hand can set the object down at any yaw. ``into``: its long
+    side preferably pointing into the region, not along it (a hand pointing down leaves a shelf
+    straight back out, its fingers either side of the long sides)."""
     r = env.home.region(region_id)
     shape, size = geometry_of(env, item, geometry)
     obstacles = []
@@ -69,7 +71,7 @@ def free_place_pose(env: HomeEnv, region_id: str, item: str, geometry: GeometryM
     front = np.asarray(r.to_world(0.0, -min(0.5 * r.half_extents[1], FRONT), 0.0)[:2])
     footprint = _footprint_geometry(shape, size, turnable)
     # The long side along the region's long axis wherever that fits; turned across only where not.
-    along = r.yaw if r.half_extents[0] >= r.half_extents[1] else r.yaw + math.pi / 2
+    along = r.yaw if (r.half_extents[0] >= r.half_extents[1]) != into else r.yaw + math.pi / 2
     best: Pose | None = None
     for centres, yaw in free_poses(surface, footprint, obstacles):
         if not len(centres):

@@ -52,8 +52,8 @@ SIDE_MIN_HEIGHT = 0.045
 #: above the surface.
 BELOW_TOP = 0.02
 PALM_HALF = 0.03
-#: From above, the fingertips go this far (m) down the object at most, and stop this far above the
-#: surface it lies on.
+#: From above, the fingertips go this far (m) down the object at most (the palm's face then stays
+#: clear of its top), and stop this far above the surface it lies on.
 TOP_DEPTH = 0.05
 TIP_ABOVE_SURFACE = 0.004
 #: A footprint this many times longer than wide is "long": held from above, across its middle.
@@ -134,15 +134,17 @@ def top_hold(half_height: float) -> float:
     return tips + robot.FINGER_TIP
 
 
-def fingers_for(width: float, height: float = 1.0) -> tuple[float, float] | None:
-    """(opening, close) for an object ``width`` across, or None when the hand does not open that far."""
+def fingers_for(width: float, height: float = 1.0, roomy: bool = False) -> tuple[float, float] | None:
+    """(opening, close) for an object ``width`` across, or None when the hand does not open that far.
+    ``roomy``: always come in with ``ROOM`` each side where the stroke allows (from above, the fingers
+    go a long way down the object's sides)."""
     if opening_for(width + 2 * CLEARANCE) > robot.GRIPPER_WIDE:
         return None
     # The normal opening where it clears the object; wider, with ROOM each side where the stroke allows.
-    if width + 2 * CLEARANCE <= finger_gap(robot.GRIPPER_OPEN):
+    if width + 2 * CLEARANCE <= finger_gap(robot.GRIPPER_OPEN) and not roomy:
         opening = robot.GRIPPER_OPEN
     else:
-        opening = min(robot.GRIPPER_WIDE, opening_for(width + 2 * ROOM))
+        opening = min(robot.GRIPPER_WIDE, max(robot.GRIPPER_OPEN, opening_for(width + 2 * ROOM)))
     return opening, max(0.0, opening_for(width) - (SQUEEZE_THIN if height < THIN else SQUEEZE))
 
 
@@ -208,7 +210,7 @@ def choose_grasp(shape: str, size: Sequence[float], facing: float | None = None)
             hold = min(side_hold(h), 0.4 * h) if shape == "sphere" else side_hold(h)
             return Grasp(kind, width, fingers[0], fingers[1], hold, reason=why)
     width = footprint(shape, size)[1]
-    fingers = fingers_for(width, height)
+    fingers = fingers_for(width, height, roomy=True)
     if fingers is None:
         raise NoGrasp(f"{width:.2f} m across its narrowest side: wider than the hand opens "
                       f"({finger_gap(robot.GRIPPER_WIDE) - 2 * CLEARANCE:.2f} m)")

@@ -52,6 +52,12 @@ INSERT_REACH = 0.72
 #: How far above its spot a held item is carried in (m): clear of the spot's surface, and low enough
 #: under a shelf above for the forearm.
 INSERT_ABOVE = 0.03
+#: How near (m) its target the hand must get an item to let go of it: farther than a grasp may be
+#: (an arm stretched into a shelf stops a few centimetres short); the place's checks then say
+#: whether it stands where it should.
+PLACE_TOLERANCE = 0.05
+#: The same for an item held from above (the wrist is a hand's length above it).
+INSERT_ABOVE_TOP = 0.01
 #: How far back from its work pose the robot takes an item off its tray (m), or less where furniture
 #: behind it leaves less room (the coffee table behind the desk's work pose).
 STANDOFF = 0.3
@@ -339,7 +345,8 @@ class MujocoExecutor:
         if region.relation == "inside" and grasps.headroom(grasp, shape, size) > room:
             return self._fail(Outcome.PRECONDITION_FAILED, f"{spot} is {room:.2f} m high: no room above {item} for "
                               f"the hand ({grasp.kind.value} grasp needs {grasps.headroom(grasp, shape, size):.2f} m)")
-        pose = free_place_pose(env, spot, item, self.geometry, turnable=grasp.top)
+        pose = free_place_pose(env, spot, item, self.geometry, turnable=grasp.top,
+                               into=grasp.top and region.relation == "inside")
         if pose is None:
             seen = checks.objects_in(env, region, exclude=(item,))
             return self._fail(Outcome.PRECONDITION_FAILED, f"{spot} occupied (no room left beside {', '.join(seen)})")
@@ -398,6 +405,8 @@ class MujocoExecutor:
         # forearm passes under a shelf above (held higher, it slopes up onto the shelf's front edge).
         # From above onto an open surface: in high over it, then straight down.
         back, up = (0.05, grasping.TOP_RISE) if grasp.top and region.relation != "inside" else (0.1, INSERT_ABOVE)
+        if grasp.top and region.relation == "inside":
+            up = INSERT_ABOVE_TOP  # the wrist is already well above the item: keep it under the shelf above
         pre = kinematics.side_approach_from(work, target, back, up)
         u, v, z = kinematics.to_base(work, pre)
         wrist = z + (robot_model.HAND if grasp.top else 0.0)
@@ -416,7 +425,7 @@ class MujocoExecutor:
             return False
         base.drive_segment(env, work)
         final = None if roll is None else kinematics.roll_for(kinematics.heading_to(work, target), closing, near=roll)
-        if arm.reach(env, target, 0.6, roll=final) >= grasping.GRASP_TOLERANCE:
+        if arm.reach(env, target, 0.6, roll=final) >= PLACE_TOLERANCE:
             base.drive_segment(env, standoff)
             return False
         env.release()

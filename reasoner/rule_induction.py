@@ -2,15 +2,16 @@
 
 The examples are (object name, receptacle) pairs. Every name has *concepts*, the evidence of what it is:
 
-- ``category``: the WordNet hypernyms of its head noun, all the way up ("peach" -> edible fruit, produce,
-  food, ...), each with its depth below WordNet's root (deeper: more specific);
-- ``attribute``: the WordNet hypernyms of its modifier ("stainless steel fork" -> alloy, metal, material);
+- ``category``: the WordNet hypernyms of its head noun, all the way up ("pear" -> pome, edible fruit,
+  produce, food, ...), each with its depth below WordNet's root (deeper: more specific);
+- ``attribute``: the WordNet hypernyms of its modifier ("stainless steel fork" -> steel, alloy, mixture;
+  "copper pot" -> copper, metallic element);
 - ``word``: the words of the name ("canned pears" -> canned, pear), for what WordNet lacks (brands, "stock").
 
 For each receptacle the rules are the concepts that cover some of its examples and none of the other
 receptacles' examples (the consistent hypotheses); a rule's ``coverage`` is the share of the receptacle's
 examples it covers. The receptacle's *summary* is the most specific of its rules of the largest coverage
-("edible fruit" for banana and apple beside toys): the least general generalization of its examples.
+("pome" for a pear and an apple beside toys): the least general generalization of its examples.
 
 A rule counts only when it generalizes: it covers at least ``min_cover`` of the receptacle's examples
 (all of them when it has fewer). A concept that one example has and the others lack is no summary of
@@ -21,6 +22,10 @@ strength is its coverage times its *informativeness*, ``log(N / n_c) / log(N)`` 
 of ``N`` reference names have (the Housekeep objects and the COCO classes, in reasoner/data): "artifact"
 is true of most household things and says little, "edible fruit" or the word "plastic" says much.
 Objects that no rule covers are left to similarity and commonsense (reasoner.tidybot).
+
+Which WordNet sense of a head noun counts is a design choice cross-validated by benchmarks/tidybot.py:
+the most frequent (``1``), the first of a household kind (``"household"``: WordNet's first "peach" is the
+tree), or the one the home's other names share most (``"context"``).
 """
 from __future__ import annotations
 
@@ -37,15 +42,16 @@ MIN_COVER = 2
 FULL_DEPTH = 12
 #: Concepts this near WordNet's root explain nothing ("entity", "physical entity", "object", "whole").
 MIN_DEPTH = 4
-#: WordNet senses of a name's head noun that count: the most frequent ones (or "context", see in_context).
+#: WordNet senses of a name's head noun that count: the most frequent ones (or "household", "context": see
+#: in_context).
 SENSES: int | str = 1
-#: Senses in_context chooses among, and the lead (in informativeness summed over the home's names) that a
-#: later sense needs over the first.
+#: Senses "household" and "context" choose among, and the lead (in informativeness summed over the home's
+#: names) that a later sense needs over the first for "context".
 CONTEXT_SENSES = 3
+CONTEXT_MARGIN = 0.5
 #: WordNet lexicographer files of what a home keeps: noun.artifact, noun.communication (books, letters),
 #: noun.food, noun.substance (flour, detergent).
 HOUSEHOLD_LEXFILES = frozenset({6, 10, 13, 27})
-CONTEXT_MARGIN = 0.5
 _STOPWORDS = frozenset({"a", "an", "and", "of", "the", "with", "for", "in", "on", "to", "set", "pack", "bag", "box",
                         "case", "jar", "can", "bottle", "piece", "slice"})
 
@@ -54,12 +60,12 @@ _STOPWORDS = frozenset({"a", "an", "and", "of", "the", "with", "for", "in", "on"
 class Concept:
     key: str
     label: str
-    kind: str  # "category", "attribute" or "word"
+    kind: str  # "category", "attribute", "word" (and "class", an ontology class, in reasoner.home_rules)
     depth: int
 
     @property
     def informativeness(self) -> float:
-        """log(N / n) / log(N) for a concept n of the N reference names have (1: none has it)."""
+        """log(N / n) / log(N) for a concept that n of the N reference names have (1: none has it)."""
         counts, n = _reference_counts()
         return math.log((n + 1) / (counts.get(self.key, 0) + 1)) / math.log(n + 1)
 

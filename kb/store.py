@@ -133,7 +133,7 @@ def parse_rdf(data: bytes, fmt: RdfFormat, *, source: str = "<input>",
 #: parser is quadratic in the depth: 154 s at 100,000 levels).
 MAX_LITERAL = 16 * 1024 * 1024
 MAX_NESTING = 1000
-_JSON_STRING = re.compile(rb'"(?:[^"\\]|\\.)*"')
+_JSON_STRING = re.compile(rb'"[^"\\]*(?:\\.[^"\\]*)*"')  # unrolled: linear, ~50x faster than (a|b)*
 _XML_TAG = re.compile(rb"<(/?)([^>]*?)(/?)>")
 _XML_SKIP = re.compile(rb"<!--.*?-->|<!\[CDATA\[.*?\]\]>|<\?.*?\?>|<![^>]*>", re.S)
 
@@ -143,6 +143,9 @@ def check_limits(data: bytes, fmt: RdfFormat, *, source: str = "<input>") -> Non
     import numpy as np  # only for the two nested formats
 
     if fmt == RdfFormat.JSON_LD:
+        longest = max((m.end() - m.start() for m in _JSON_STRING.finditer(data)), default=0)
+        if longest > MAX_LITERAL:
+            raise InputError(f"a JSON string of {longest:,} bytes (more than {MAX_LITERAL:,}: 16 MiB)", source=source)
         marks = np.frombuffer(_JSON_STRING.sub(b'""', data), dtype=np.uint8)
         step = (np.isin(marks, (ord("["), ord("{"))).astype(np.int32)
                 - np.isin(marks, (ord("]"), ord("}"))).astype(np.int32))

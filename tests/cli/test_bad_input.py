@@ -76,6 +76,7 @@ def test_forget_an_iri_with_a_space(store, cli):
      + b"<e:p><rdf:Description>" * 100_000 + b"</rdf:Description></e:p>" * 100_000
      + b"</rdf:Description></rdf:RDF>", "levels deep"),
     ("big.nt", b'<http://a> <http://p> "' + b"x" * (17 * 1024 * 1024) + b'" .\n', "16 MiB"),
+    ("big.jsonld", b'{"@id": "http://a", "http://p": "' + b"x" * (17 * 1024 * 1024) + b'"}', "16 MiB"),
     ("star.nt", b"<http://a> <http://p> <<( <http://s> <http://p> <http://o> )>> .\n", "triple term"),
     ("long.ttl", b"@prefix e: <http://e/> .\ne:a e:p " + b"x" * 100_000 + b" .\n", ""),
 ])
@@ -143,3 +144,12 @@ def test_read_only_verbs_share_the_store(store, cli):
     finally:
         holder.kill()
         holder.wait()
+
+
+def test_set_door_refuses_nan(store, cli):
+    assert cli("--store", str(store), "-q", "sim", "export-map").code == 0
+    before = state(store)
+    for angle in ("nan", "inf", "-1"):
+        line = one_line(cli("--store", str(store), "map", "set-door", "fridge_door", "open", "--angle", angle), 2)
+        assert "angle" in line
+    assert state(store) == before

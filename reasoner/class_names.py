@@ -256,7 +256,7 @@ def _by_embedding(text: str, table: tuple[_Class, ...]) -> ClassName | None:
     names = _name_texts(table, portable_only=True)
     if not names:
         return None
-    sims = lexicon.embed([lexicon.normalise(text)]) @ lexicon.embed([n for n, _ in names]).T
+    sims = lexicon.cosine(lexicon.embed([lexicon.normalise(text)]), lexicon.embed([n for n, _ in names]))
     best: dict[str, tuple[float, str]] = {}
     for (n, c), s in zip(names, sims[0]):
         if s > best.get(c.iri, (-1.0, ""))[0]:
@@ -275,7 +275,7 @@ def _nearest(text: str, table: tuple[_Class, ...], n: int = 3) -> list[str]:
 
     names = _name_texts(table, portable_only=False)
     if lexicon.has_embeddings():
-        sims = (lexicon.embed([lexicon.normalise(text) or text]) @ lexicon.embed([m for m, _ in names]).T)[0]
+        sims = lexicon.cosine(lexicon.embed([lexicon.normalise(text) or text]), lexicon.embed([m for m, _ in names]))[0]
         out: list[str] = []
         for j in sims.argsort()[::-1]:
             label = names[int(j)][0]

@@ -116,6 +116,15 @@ def embed(texts: Sequence[str]) -> np.ndarray:
     return np.stack([_CACHE[t] for t in texts]) if texts else np.zeros((0, 1), dtype=np.float32)
 
 
+def cosine(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-by-row dot products of unit vectors (rows a, columns b).
+
+    einsum rather than ``a @ b.T``: these products are small (tens x hundreds x 384), and OpenBLAS's threads
+    cost more than they save on them, many times more on a machine whose cores are busy (0.15 ms single-
+    threaded, 1.5 to 40 ms threaded on the shared 2-core box); einsum stays in one thread."""
+    return np.einsum("ik,jk->ij", a, b)
+
+
 def _hashed_bag(texts: Sequence[str], dim: int = 512) -> np.ndarray:
     """Fallback without the model: bag of words and character trigrams, hashed (stable: crc32)."""
     import zlib
@@ -241,11 +250,11 @@ def similarity(a: Sequence[str], b: Sequence[str]) -> np.ndarray:
     """Cosine similarity of names (rows a, columns b): the names, and the names with hypernyms, averaged."""
     na = [normalise(x) for x in a]
     nb = [normalise(x) for x in b]
-    sim = embed(na) @ embed(nb).T
+    sim = cosine(embed(na), embed(nb))
     if has_wordnet():
         ca = [category_text(x) for x in a]
         cb = [category_text(x) for x in b]
-        sim = 0.5 * sim + 0.5 * (embed(ca) @ embed(cb).T)
+        sim = 0.5 * sim + 0.5 * cosine(embed(ca), embed(cb))
     return sim
 
 
@@ -289,7 +298,7 @@ def commonsense_prior(objects: Sequence[str], classes: Sequence[str | None], k: 
     """
     priors = housekeep_priors()["placements"]
     hk_names, hk_matrix = _housekeep_embeddings(_HELD_OUT)
-    sim = embed([normalise(o) for o in objects]) @ hk_matrix.T
+    sim = cosine(embed([normalise(o) for o in objects]), hk_matrix)
     out = np.zeros((len(objects), len(classes)), dtype=np.float64)
     for row in range(len(objects)):
         top = np.argsort(-sim[row])[:k]

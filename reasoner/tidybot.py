@@ -150,5 +150,5 @@ def resolve_nearest_example(seen_placements: Sequence[tuple[str, str]], unseen_o
     if not seen_placements:
         return resolve_commonsense_only(receptacles, unseen_objects)
     names = [lexicon.normalise(o) for o, _ in seen_placements]
-    sim = lexicon.embed([lexicon.normalise(u) for u in unseen_objects]) @ lexicon.embed(names).T
+    sim = lexicon.cosine(lexicon.embed([lexicon.normalise(u) for u in unseen_objects]), lexicon.embed(names))
     return [seen_placements[int(j)][1] for j in sim.argmax(axis=1)]

@@ -168,7 +168,15 @@ class OxigraphStore(Store):
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # converts our shared lock
         except BlockingIOError:
-            return  # other readers: leave it to the next writer (graphs() hides staging graphs)
+            # Other readers: leave it to the next writer (graphs() hides staging graphs). A conversion is
+            # not atomic (flock(2)): the shared lock may be gone, so take it again.
+            try:
+                fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+            except BlockingIOError:
+                self._store = None
+                raise StoreError(f"cannot open store at {self.location}: a writer took it while it was "
+                                 "being opened; try again") from None
+            return
         self._store = None
         self._store = self._open_native(read_only=False)
         self._recover()

@@ -135,3 +135,19 @@ def test_a_bulk_load_cut_short_is_undone_when_the_store_is_next_opened(base: dic
     assert any("orphan bulk-load" in line for line in reopened.recovered)
     reopened.close()
     assert opened_state(location) == before
+
+
+def test_a_reader_alone_cleans_up_what_a_killed_writer_left(base: dict[str, Path], tmp_path: Path) -> None:
+    """`tidykb info` (a read-only open) after a kill: with no other process on the store it recovers as a
+    writer would, then reads."""
+    location = tmp_path / "s"
+    shutil.copytree(base["store"], location)
+    crashed = crashpoints.run_forked(["--store", str(location), "ingest", str(base["old"])], 2)
+    assert crashed == crashpoints.CRASH_EXIT  # killed with its staging graph written, not published
+    reader = open_store(location, read_only=True)
+    try:
+        assert reader.read_only and any("staging graph" in line for line in reader.recovered)
+        left = [g.value for g in reader.native.named_graphs() if g.value.startswith(graphs.STAGING_PREFIX)]
+        assert left == []
+    finally:
+        reader.close()

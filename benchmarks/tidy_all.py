@@ -38,10 +38,10 @@ from sim.world import SCENES, load_home  # noqa: E402
 #: Surfaces an object is left on, tried in this order (from an offset per class) until one is not among
 #: the class's habits: open surfaces a person leaves things on.
 SURFACES = ("sofa_seat", "coffee_table_top", "desk_top", "dining_table_top", "counter_top", "tv_stand_top",
-            "entrance_shelf_top", "bookshelf_level_2")
+            "entrance_shelf_top")
 #: The multi-object episodes: five objects of different shapes each.
-MULTI = ([("cup_1", "sofa_seat"), ("book_1", "dining_table_top"), ("remote_1", "counter_top"),
-          ("banana_1", "desk_top"), ("bowl_1", "coffee_table_top")],
+MULTI = ([("cup_1", "sofa_seat"), ("book_1", "counter_top"), ("remote_1", "dining_table_top"),
+          ("banana_1", "sofa_seat"), ("bowl_1", "desk_top")],
          [("wine_glass_1", "desk_top"), ("scissors_1", "sofa_seat"), ("apple_1", "coffee_table_top"),
           ("mouse_1", "dining_table_top"), ("teddy_bear_1", "counter_top")],
          [("bottle_1", "coffee_table_top"), ("knife_1", "sofa_seat"), ("donut_1", "desk_top"),
@@ -55,8 +55,9 @@ def habit_regions() -> dict[str, set[str]]:
     return {cls: {r for rule in rules for r in rule["regions"]} for cls, rules in habits.items()}
 
 
-def cases(classes: list[str] | None = None) -> list[tuple[str, str, str]]:
-    """(kind, object id, surface) per class: its first instance on a surface its class is never kept on."""
+def cases(classes: list[str] | None = None) -> list[tuple[str, str, list[str]]]:
+    """(kind, object id, surfaces) per class: its first instance, and the surfaces its class is never kept
+    on, in the order to try them (from an offset per class; the next is taken when one is full)."""
     home = load_home()
     kept = habit_regions()
     out = []
@@ -65,9 +66,8 @@ def cases(classes: list[str] | None = None) -> list[tuple[str, str, str]]:
             continue
         obj = next(o for o in home.objects if o.kind.name == kind)
         usual = kept.get(obj.kind.coco, set())
-        surface = next(SURFACES[(i + k) % len(SURFACES)] for k in range(len(SURFACES))
-                       if SURFACES[(i + k) % len(SURFACES)] not in usual)
-        out.append((kind, obj.id, surface))
+        order = [SURFACES[(i + k) % len(SURFACES)] for k in range(len(SURFACES))]
+        out.append((kind, obj.id, [s for s in order if s not in usual]))
     return out
 
 
@@ -219,8 +219,14 @@ def run(days: int = 41, seed: int = 0, classes: list[str] | None = None, failure
     try:
         base = base_store(work, days, seed)
         rows, plans = [], []
-        for kind, obj, surface in cases(classes):
-            r = tidy_case(work, base, [(obj, surface)], days, seed)
+        for kind, obj, surfaces in cases(classes):
+            for surface in surfaces:
+                try:
+                    r = tidy_case(work, base, [(obj, surface)], days, seed)
+                    break
+                except RuntimeError as err:  # the household found no free spot there: the next surface
+                    progress(f"{kind}: {err}")
+                    shutil.rmtree(work / obj, ignore_errors=True)
             row = {"class": kind, **r["rows"][obj], "seconds": r["seconds"]}
             rows.append(row)
             if r["plan"] is not None and r["plan"].solved:

@@ -109,6 +109,8 @@ def execute(run: PlanRun, truth: dict, out_dir: Path, *, occupy: Sequence[str] =
         _render(env, out_dir / "before.png", pictures, "before")
         log_path = out_dir / "actions.mcap"
         with ActionLog(log_path) as log:
+            # The grasp follows the item's class geometry in the KB, not the simulator's own.
+            executor_options.setdefault("geometry", run.built.geometry)  # type: ignore[attr-defined]
             executor = mx.MujocoExecutor(env, log=log, **executor_options)
             runs, replans = run_with_replans(env, task, run.machine, executor, out_dir)  # type: ignore[arg-type]
         verdict = physical_checks(env, task, runs)  # settles the world first

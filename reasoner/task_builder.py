@@ -72,6 +72,8 @@ class BuiltTask:
     task: TidyTask
     sources: list[ItemSource] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)  # misplaced objects left out, and why
+    #: Each item's shape and full size from its class's typical geometry in the KB (for the grasp).
+    geometry: dict[str, tuple[str, tuple[float, float, float]]] = field(default_factory=dict)
 
 
 def name_items(found: Sequence, truth: Mapping | None = None) -> list[str]:
@@ -189,7 +191,8 @@ def build_task(store: Store, *, objects: Sequence[str] | None = None, truth: Map
     # Goal poses: free space from the latest patrol, reserved per (item, place), asserted in the KB and
     # read back by SPARQL (queries/candidate_placements.rq) to make the candidates.
     seen, patrol = patrol_objects(store)
-    plan = reserve(requests, seen, surfaces, class_geometry(store))
+    geometries = class_geometry(store)
+    plan = reserve(requests, seen, surfaces, geometries)
     plan.episode = patrol
     assert_plan(store, plan)
     candidates: dict[str, list[Candidate]] = {}
@@ -210,6 +213,8 @@ def build_task(store: Store, *, objects: Sequence[str] | None = None, truth: Map
                                  + ", ".join(no_room.get(req.name, ())) + " (every candidate region OCCUPIED)")
             continue
         items.append(Item(req.name, here[req.name], cands, local(req.cls), tuple(no_room.get(req.name, ()))))
+        if req.cls in geometries:
+            built.geometry[req.name] = (geometries[req.cls].shape, geometries[req.cls].size)
         built.sources.append(ItemSource(req.name, local(req.cls), req.position, here[req.name],
                                         next(m.probability for n, m in chosen if n == req.name),
                                         tuple((c.spot, c.probability or 0.0, c.cost) for c in cands),

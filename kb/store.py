@@ -12,12 +12,15 @@ leaves the store exactly as it was. Staging graphs are hidden from ``graphs``, `
 ``dump``; a concurrent reader running its own ``GRAPH ?g`` query may glimpse one while a write is under way.
 A process killed between staging and publishing leaves its staging graphs behind: the embedded store on
 disk drops them when it is next opened for writing (see :mod:`kb.backends.oxigraph_store`, which also
-undoes an interrupted bulk load); on a remote endpoint they stay, hidden from these operations.
+undoes an interrupted bulk load). A remote endpoint may have other writers, so there each write records its
+staging graphs in a journal graph (and removes them in the publishing update), and a session's first
+write drops those older than a day (``Store.discard_stale_staging``).
 """
 from __future__ import annotations
 
 import os
 import re
+import time
 import uuid
 from abc import ABC, abstractmethod
 from collections.abc import Iterable, Iterator
@@ -32,6 +35,9 @@ from kb import graphs
 from kb.errors import InputError, StoreError, UsageError
 
 Term = Union[NamedNode, BlankNode, Literal, Triple]
+
+# A journal entry: a staging graph and when its write began (remote endpoints; see Store.journals_staging).
+_PENDING = NamedNode("https://w3id.org/tidykb/ontology#pendingWrite")
 
 DEFAULT_LOCATION = os.path.join(
     os.environ.get("XDG_DATA_HOME", os.path.join(os.path.expanduser("~"), ".local", "share")), "tidykb", "store")
@@ -344,10 +350,24 @@ class Store(ABC):
             raise UsageError(f"{graph.value} is a staging graph, reserved for atomic writes")
         return graph
 
+    #: Whether writes record their staging graphs in the journal graph (``discard_stale_staging``). The
+    #: embedded store does not need to: it drops every staging graph when opened for writing, which it
+    #: can because one process at a time writes it.
+    journals_staging = False
+    #: A staging graph older than this is a killed writer's, not a live one's (a write of a whole 100x
+    #: memory takes minutes).
+    STALE_STAGING_S = 24 * 3600
+
     def _publish_many(self, by_graph: dict[NamedNode, list[Triple]], replace: bool) -> dict[NamedNode, int]:
         """Stage every graph, then publish all of them in one SPARQL update (one transaction)."""
         staged = {graph: NamedNode(graphs.STAGING_PREFIX + uuid.uuid4().hex) for graph in by_graph}
+        journal = " ".join(f'{s} {_PENDING} "{time.time_ns()}" .' for s in staged.values())
         try:
+            if self.journals_staging:
+                if not getattr(self, "_swept", False):  # once per session, before its first write
+                    self._swept = True
+                    self.discard_stale_staging()
+                self.update(f"INSERT DATA {{ GRAPH {graphs.JOURNAL} {{ {journal} }} }}")
             self._stage_many({staged[graph]: triples for graph, triples in by_graph.items()})
             # DROP + ADD rather than MOVE: endpoints differ on MOVE SILENT from a graph that was never
             # created (no triples staged); dropping the target first empties it on every one of them.
@@ -356,6 +376,8 @@ class Store(ABC):
                 if replace:
                     ops.append(f"DROP SILENT GRAPH {g}")
                 ops += [f"ADD SILENT GRAPH {s} TO GRAPH {g}", f"DROP SILENT GRAPH {s}"]
+            if self.journals_staging:  # in the same transaction as the publish
+                ops.append(f"DELETE DATA {{ GRAPH {graphs.JOURNAL} {{ {journal} }} }}")
             self.update(" ;\n".join(ops))
         except BaseException:
             for s in staged.values():
@@ -365,9 +387,34 @@ class Store(ABC):
 
     def _discard(self, staging: NamedNode) -> None:
         try:
-            self.update(f"DROP SILENT GRAPH {staging}")
+            drop = f"DROP SILENT GRAPH {staging}"
+            if self.journals_staging:
+                drop += f" ; DELETE WHERE {{ GRAPH {graphs.JOURNAL} {{ {staging} {_PENDING} ?t }} }}"
+            self.update(drop)
         except Exception:  # noqa: BLE001 - the original error matters more than cleanup
             pass
+
+    def discard_stale_staging(self, max_age_s: float | None = None) -> list[NamedNode]:
+        """Drop the staging graphs that writers killed before publishing left behind (those in the journal
+        for longer than ``max_age_s``, default :attr:`STALE_STAGING_S`), in one update; returns them.
+        Reads one small graph: cheap enough for every session's first write, which calls it."""
+        if not self.journals_staging:
+            return []
+        limit = time.time_ns() - int((self.STALE_STAGING_S if max_age_s is None else max_age_s) * 1e9)
+        result = self.query(f"SELECT ?s ?t WHERE {{ GRAPH {graphs.JOURNAL} {{ ?s {_PENDING} ?t }} }}")
+        assert isinstance(result, SelectResult)
+        stale = []
+        for row in result.rows:
+            try:
+                started = int(row["t"].value)  # type: ignore[union-attr]
+            except (TypeError, ValueError, AttributeError):
+                started = 0  # an entry that cannot be read is nobody's live write
+            if isinstance(row["s"], NamedNode) and started < limit:
+                stale.append(row["s"])
+        if stale:
+            self.update(" ;\n".join([f"DROP SILENT GRAPH {s}" for s in stale] + [
+                f"DELETE WHERE {{ GRAPH {graphs.JOURNAL} {{ {s} {_PENDING} ?t }} }}" for s in stale]))
+        return stale
 
     def __enter__(self) -> "Store":
         return self

@@ -34,6 +34,7 @@ _CHUNK = 2_000  # triples per INSERT DATA request when no graph store endpoint i
 
 class SparqlEndpointStore(Store):
     backend = "sparql-endpoint"
+    journals_staging = True  # other clients may be writing: a killed one's staging graphs are found by age
 
     def __init__(self, url: str, timeout: float = 60.0) -> None:
         self.location = url.rstrip("/")

@@ -151,3 +151,27 @@ def test_a_reader_alone_cleans_up_what_a_killed_writer_left(base: dict[str, Path
         assert left == []
     finally:
         reader.close()
+
+
+def test_a_remote_endpoint_drops_the_staging_graphs_of_writers_killed_a_day_ago(oxigraph_server: str) -> None:
+    """A server has other clients: a staging graph is a killed writer's only once it is old. Each write
+    journals its staging graphs and unjournals them when it publishes; a session's first write drops the old ones."""
+    from pyoxigraph import Literal, Triple
+
+    from kb.store import _PENDING
+
+    store = open_store(oxigraph_server)
+    target = NamedNode("https://w3id.org/tidykb/graph/file/remote-crash")
+    store.replace_graph(target, [Triple(NamedNode("http://e/a"), NamedNode("http://e/p"), Literal("1"))])
+    journal = store.query(f"SELECT * WHERE {{ GRAPH {graphs.JOURNAL} {{ ?s ?p ?o }} }}")
+    assert len(journal) == 0  # published: nothing pending
+    old, live = (NamedNode(graphs.STAGING_PREFIX + name) for name in ("killed-yesterday", "being-written"))
+    for staging, started in ((old, 0), (live, __import__("time").time_ns())):
+        store._stage(staging, [Triple(NamedNode("http://e/x"), NamedNode("http://e/p"), Literal("2"))])  # noqa: SLF001
+        store.update(f'INSERT DATA {{ GRAPH {graphs.JOURNAL} {{ {staging} {_PENDING} "{started}" }} }}')
+    reopened = open_store(oxigraph_server)  # the next session's first write sweeps
+    reopened.replace_graph(target, [Triple(NamedNode("http://e/a"), NamedNode("http://e/p"), Literal("3"))])
+    names = {r["g"].value for r in reopened.query("SELECT DISTINCT ?g WHERE { GRAPH ?g { ?s ?p ?o } }")}
+    assert old.value not in names and live.value in names
+    assert reopened.discard_stale_staging(max_age_s=0) == [live]
+    reopened.drop_graph(target)

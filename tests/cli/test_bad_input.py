@@ -55,10 +55,13 @@ def test_ingest_bad_good_writes_good_and_exits_3_and_bad_alone_writes_nothing(tm
     assert any(g.startswith(graphs.EPISODIC_PREFIX) for g in state(fresh)[1])
 
 
-def test_explain_of_an_unknown_class_writes_nothing(store, cli):
+def test_explain_of_an_unknown_class_writes_nothing(store, cli, tmp_path):
     before = state(store)
     one_line(cli("--store", str(store), "explain", "nosuchclassxyz"), 2)
     assert state(store) == before
+    fresh = tmp_path / "fresh"
+    one_line(cli("--store", str(fresh), "explain", "nosuchclassxyz"), 2)
+    assert state(fresh)[1] == []  # not even the ontology
 
 
 def test_forget_an_iri_with_a_space(store, cli):

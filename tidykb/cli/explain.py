@@ -6,8 +6,9 @@ import json
 import re
 import sys
 
-from kb import bootstrap, derived
+from kb import bootstrap, derived, graphs
 from kb.errors import UsageError
+from kb.store import open_store
 from reasoner import home_rules, resolution
 from tidykb.cli._common import note, store_from
 from tidykb.cli.class_arg import class_arg
@@ -42,10 +43,15 @@ def run(args: argparse.Namespace) -> int:
     if args.max_candidates is not None and args.max_candidates < 1:
         raise UsageError("--max must be at least 1")
     with store_from(args) as store:
-        # The priors ship with tidykb like the ontology: put them in where missing (a no-op when current).
+        # The priors ship with tidykb like the ontology: put them in where missing (a no-op when current),
+        # but only for a class that exists: an unknown one fails first, with nothing written.
+        if store.count(graphs.ONTOLOGY) == 0:
+            packaged = open_store("memory:")
+            bootstrap.ensure_ontology(packaged)
+            class_arg(argparse.Namespace(**{**vars(args), "quiet": True}), args.cls, packaged)
         bootstrap.ensure_ontology(store)
         derived.require_current(store)  # placements learned from another map: refused
-        cls = class_arg(args, args.cls, store)  # an unknown class fails here, before the priors are written
+        cls = class_arg(args, args.cls, store)
         if bootstrap.ensure_commonsense(store):
             note(args, "tidykb: loaded the packaged commonsense priors into the store")
         if home_rules.ensure_rules(store):  # the rules that place classes this home never placed

@@ -99,8 +99,10 @@ def test_learn_where_misplaced_and_plot(cli, changed_habits, tmp_path):
     r = cli("--store", location, "where", "bottle")
     assert r.code == 0, r.err
     assert r.out.startswith("Bottle: ") and "dining_table_top" in r.out and "cost" in r.out
-    r = cli("--store", location, "where", "giraffe cup")
-    assert r.code == 2
+    r = cli("--store", location, "where", "giraffe cup")  # a free-text name: its head noun is a class
+    assert r.code == 0 and r.out.startswith("Cup: ") and "taken as tidy:Cup" in r.err, (r.out, r.err)
+    r = cli("--store", location, "where", "qwzxv")
+    assert r.code == 2 and "qwzxv" in r.err
 
     r = cli("--store", location, "misplaced", "--format", "json")
     assert r.code == 0, r.err

@@ -140,6 +140,7 @@ def build_task(store: Store, *, objects: Sequence[str] | None = None, truth: Map
     from reasoner.containment import locate, spot_facts
     from reasoner.placement.misplaced import MISPLACED_BELOW, misplaced
     from reasoner.placement.places import stored_places
+    from reasoner.home_rules import ensure_rules
     from reasoner.planning.capability import assert_capabilities, cannot_carry
     from reasoner.resolution import resolve
     from reasoner.semantic.goal_poses import assert_plan, class_geometry, patrol_objects, region_surfaces, reserve
@@ -171,6 +172,7 @@ def build_task(store: Store, *, objects: Sequence[str] | None = None, truth: Map
     requests: list[ItemRequest] = []
     here: dict[str, str] = {}
     assert_capabilities(store)  # the robot's verdicts for the ontology's classes as they are now
+    ensure_rules(store)  # the home's placement rules, for classes memory never placed
     limits = cannot_carry(store)
     for (item_name, m), loc in zip(chosen, where):
         if m.cls in limits:

@@ -339,7 +339,11 @@ class Store(ABC):
             items = self.quads(graph)
         else:
             items = (q.triple for q in self.quads(graph))
-        return serialize(items, format=fmt, prefixes=PREFIXES if fmt in _PREFIX_FORMATS else None) or b""
+        try:
+            return serialize(items, format=fmt, prefixes=PREFIXES if fmt in _PREFIX_FORMATS else None) or b""
+        except (OSError, ValueError) as err:  # e.g. JSON-LD and RDF/XML cannot hold RDF 1.2 triple terms
+            raise UsageError(f"cannot write {fmt.name}: {cut(str(err).splitlines()[0] if str(err) else '')}; "
+                             "use N-Quads or TriG") from None
 
     # -- staging -----------------------------------------------------------------------------------------
     @staticmethod

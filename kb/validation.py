@@ -162,7 +162,15 @@ def validate_store(store: Store, graph: ox.NamedNode | None = None) -> dict[ox.N
     shapes = to_graph(store.quads(graphs.SHAPES)) if graphs.SHAPES in present else None
     ontology = to_graph(store.quads(graphs.ONTOLOGY)) if graphs.ONTOLOGY in present else None
     targets = [graph] if graph is not None else data_graphs(store)
-    return {g: validate(store.quads(g), shapes=shapes, ontology=ontology) for g in targets}
+    return {g: _validate_graph(store, g, shapes, ontology) for g in targets}
+
+
+def _validate_graph(store: Store, graph: ox.NamedNode, shapes: Graph | None, ontology: Graph | None) -> ValidationReport:
+    try:
+        return validate(store.quads(graph), shapes=shapes, ontology=ontology)
+    except TypeError:  # an RDF 1.2 triple term (written by a SPARQL update): rdflib and pyshacl lack them
+        return ValidationReport(False, (Violation(graphs.short_name(graph), None, "holds RDF 1.2 triple terms, "
+                                                  "which SHACL validation cannot read; the graph was not checked"),))
 
 
 def check_write(store: Store, quads: Iterable[ox.Quad], *, replace: bool = False) -> None:

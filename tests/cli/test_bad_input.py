@@ -156,3 +156,16 @@ def test_set_door_refuses_nan(store, cli):
         line = one_line(cli("--store", str(store), "map", "set-door", "fridge_door", "open", "--angle", angle), 2)
         assert "angle" in line
     assert state(store) == before
+
+
+def test_a_triple_term_written_by_an_update_does_not_crash_validate_or_export(store, cli, tmp_path):
+    rq = tmp_path / "insert.rq"
+    rq.write_text("INSERT DATA { GRAPH <https://w3id.org/tidykb/graph/file/tt> "
+                  "{ <http://e/a> <http://e/p> <<( <http://e/s> <http://e/p> <http://e/o> )>> } }\n")
+    assert cli("--store", str(store), "query", "--update", str(rq)).code == 0
+    checked = cli("--store", str(store), "validate", "--graph", "file/tt")
+    assert checked.code == 1 and "triple terms" in checked.out and "Traceback" not in checked.err
+    assert "JSON-LD" in one_line(cli("--store", str(store), "export", "-g", "file/tt", "-o",
+                                     str(tmp_path / "tt.jsonld")), 2)
+    assert not (tmp_path / "tt.jsonld").exists()
+    assert cli("--store", str(store), "export", "-o", str(tmp_path / "all.nq")).code == 0

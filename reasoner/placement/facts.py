@@ -7,7 +7,13 @@
   time window, when fitted, ``prov:wasDerivedFrom`` the episodic graphs of its samples) with its
   ``tidy:PlacementCluster`` s (weight, mean, covariance, density at the mean, probability, cost
   ``floor(k / p)``, and the semantic-map region holding the mean, ``tidy:containedInRegion``), replacing
-  the graph as a whole (one atomic write).
+  the graph as a whole (one atomic write);
+* time contexts (`context.choose_context`, on by default): each model says how its class's placements
+  depend on the time (``tidy:contextScheme``, with the held-out evidence: ``tidy:contextGain``,
+  ``tidy:contextFoldsWon``); a class that follows a scheme gets one ``tidy:ContextPlacementModel`` per
+  context its memory covers (``tidy:inDayPart``, ``tidy:onDayKind``), ``tidy:contextOf`` the pooled model,
+  with the pooled model's places reweighted by that context's detections (clusters of its own: weight,
+  mean, covariance, density at the mean, probability, cost, region), derived from the same graphs.
 
 A cluster's ``tidy:probability`` is its share of the class's placements among the places asserted:
 clusters lighter than ``MIN_WEIGHT`` (BIC will spend a component on a handful of outlier detections)
@@ -72,6 +78,7 @@ class FitSummary:
     engine: str = "fast"
     half_life: float | None = None
     seconds: dict[str, float] = field(default_factory=dict)  # time per step
+    contexts: dict[str, str] = field(default_factory=dict)  # class local name -> its context scheme
 
 
 def _places(mix, samples: ClassSamples, min_weight: float, min_days: int,
@@ -135,7 +142,8 @@ def learn_placements(store: Store, *, engine: str = "fast", k: int = DEFAULT_K, 
                      since: datetime | None = None, until: datetime | None = None,
                      before: datetime | None = None, half_life: float | None = None,
                      max_components: int = MAX_COMPONENTS, min_weight: float = MIN_WEIGHT,
-                     min_days: int = MIN_CLUSTER_DAYS, reg_covar: float = REG_COVAR, device=None) -> FitSummary:
+                     min_days: int = MIN_CLUSTER_DAYS, reg_covar: float = REG_COVAR, device=None,
+                     contexts: bool = True) -> FitSummary:
     """Fit every class on its detections in [since, until) and replace ``graphs.PLACEMENT`` with the models.
 
     When no class could be fitted (no detections in the window) the placement graph is left as it was.
@@ -143,6 +151,7 @@ def learn_placements(store: Store, *, engine: str = "fast", k: int = DEFAULT_K, 
     ``before`` is the old name of ``until``. ``half_life`` (days, fast engine only) weights each
     detection by ``0.5 ** (age / half_life)``, the age counted from the newest detection used (or from
     ``until`` when given), so the map follows habits that change. ``k`` scales the planner costs.
+    ``contexts``: also learn whether and how each class's places depend on the time (module docstring).
     """
     import time
 
@@ -170,6 +179,15 @@ def learn_placements(store: Store, *, engine: str = "fast", k: int = DEFAULT_K, 
                         ref=utc(until).timestamp() if until is not None else None, max_components=max_components,
                         min_weight=min_weight, min_days=min_days, reg_covar=reg_covar, device=device)
     steps["fit"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    choices = {}
+    if contexts:
+        from reasoner.placement.context import choose_context
+
+        choices = {c: choose_context(places[c].mixture, places[c].keep, data[c].points, data[c].seconds)
+                   for c in places}
+    steps["contexts"] = time.perf_counter() - t
 
     t = time.perf_counter()
     now = datetime.now(timezone.utc).replace(microsecond=0)
@@ -203,22 +221,13 @@ def learn_placements(store: Store, *, engine: str = "fast", k: int = DEFAULT_K, 
         triples += [Triple(model, PROV.wasDerivedFrom, NamedNode(g)) for g in s.graphs]
         w = mix.weights[keep] / mix.weights[keep].sum()
         prob = places[cls].probability(seed)
-        density = prob.density_at_means()
-        for j, (m, p) in enumerate(zip(keep, w)):
-            c = individual(f"placement/{name}/{stamp}/cluster-{int(m)}")
-            mean = mix.means[m]
-            cov = [[round(float(v), 12) for v in row] for row in mix.covariances[m]]
-            triples += [Triple(model, tidy.hasCluster, c), Triple(c, RDF.type, tidy.PlacementCluster),
-                        Triple(c, tidy.weight, _double(mix.weights[m])), Triple(c, tidy.meanX, _double(mean[0])),
-                        Triple(c, tidy.meanY, _double(mean[1])), Triple(c, tidy.meanZ, _double(mean[2])),
-                        Triple(c, tidy.covariance, Literal(json.dumps(cov))),
-                        Triple(c, tidy.densityAtMean, _double(density[j])),
-                        Triple(c, tidy.probability, _double(p)),
-                        Triple(c, tidy.cost, _int(math.floor(k / p)))]
-            region = where[offset + j][0]
-            if region is not None:
-                triples.append(Triple(c, tidy.containedInRegion, NamedNode(region)))
-            n_clusters += 1
+        regions = [where[offset + j][0] for j in range(len(keep))]
+        triples += _cluster_triples(model, f"placement/{name}/{stamp}", mix, keep, mix.weights[keep], w,
+                                    prob.density_at_means(), regions, k)
+        n_clusters += len(keep)
+        if cls in choices:
+            triples += _context_triples(model, f"placement/{name}/{stamp}", cls, mix, keep, choices[cls], regions,
+                                        s.graphs, now, k, seed)
         offset += len(keep)
         dropped += mix.n_components - len(keep)
     if classes:  # nothing learned (an empty window, no memory): keep the models there are
@@ -233,7 +242,54 @@ def learn_placements(store: Store, *, engine: str = "fast", k: int = DEFAULT_K, 
         window = (str(_datetime(min(s.seconds.min() for s in used)).value),
                   str(_datetime(max(s.seconds.max() for s in used)).value))
     return FitSummary(len(fitted), n_clusters, skipped, len(triples), sum(len(s) for s in used), dropped,
-                      window, engine, half_life, steps)
+                      window, engine, half_life, steps,
+                      {c.rsplit("#", 1)[-1]: ch.scheme for c, ch in choices.items()})
+
+
+def _cluster_triples(model: NamedNode, path: str, mix, keep: np.ndarray, weights: np.ndarray, probability: np.ndarray,
+                     density: np.ndarray, regions: list[str | None], k: int) -> list[Triple]:
+    """The ``tidy:PlacementCluster`` s of a model (pooled or context): the kept components of ``mix`` with
+    these weights, probabilities (shares of the places, sum 1) and densities at the means."""
+    triples = []
+    for j, m in enumerate(keep):
+        c = individual(f"{path}/cluster-{int(m)}")
+        mean = mix.means[m]
+        cov = [[round(float(v), 12) for v in row] for row in mix.covariances[m]]
+        p = float(probability[j])
+        triples += [Triple(model, tidy.hasCluster, c), Triple(c, RDF.type, tidy.PlacementCluster),
+                    Triple(c, tidy.weight, _double(weights[j])), Triple(c, tidy.meanX, _double(mean[0])),
+                    Triple(c, tidy.meanY, _double(mean[1])), Triple(c, tidy.meanZ, _double(mean[2])),
+                    Triple(c, tidy.covariance, Literal(json.dumps(cov))),
+                    Triple(c, tidy.densityAtMean, _double(density[j])),
+                    Triple(c, tidy.probability, _double(p)),
+                    Triple(c, tidy.cost, _int(math.floor(k / max(p, 1e-12))))]
+        if regions[j] is not None:
+            triples.append(Triple(c, tidy.containedInRegion, NamedNode(regions[j])))  # type: ignore[arg-type]
+    return triples
+
+
+def _context_triples(model: NamedNode, path: str, cls: str, mix, keep: np.ndarray, choice, regions: list[str | None],
+                     derived_from: tuple[str, ...], now: datetime, k: int, seed: int) -> list[Triple]:
+    """The context scheme of a pooled model and, when it is not "pooled", its context models."""
+    from reasoner.placement import PlacementProbability
+
+    triples = [Triple(model, tidy.contextScheme, Literal(choice.scheme)),
+               Triple(model, tidy.contextGain, _double(choice.gains[choice.scheme])),
+               Triple(model, tidy.contextFoldsWon, Literal(f"{choice.wins[choice.scheme]}/{choice.folds}"))]
+    for ctx, w in sorted(choice.weights.items(), key=lambda kv: kv[0].key):
+        cm = individual(f"{path}/context-{ctx.key}")
+        triples += [Triple(cm, RDF.type, tidy.ContextPlacementModel), Triple(cm, tidy.contextOf, model),
+                    Triple(cm, tidy.forClass, NamedNode(cls)), Triple(cm, tidy.sampleCount, _int(choice.counts[ctx])),
+                    Triple(cm, tidy.fittedAt, Literal(now.strftime("%Y-%m-%dT%H:%M:%SZ"), datatype=XSD.dateTime))]
+        if ctx.day_part:
+            triples.append(Triple(cm, tidy.inDayPart, getattr(tidy, ctx.day_part)))
+        if ctx.day_kind:
+            triples.append(Triple(cm, tidy.onDayKind, getattr(tidy, ctx.day_kind)))
+        triples += [Triple(cm, PROV.wasDerivedFrom, NamedNode(g)) for g in derived_from]
+        prob = PlacementProbability(w, mix.means[keep], mix.covariances[keep], seed=seed)
+        triples += _cluster_triples(cm, f"{path}/context-{ctx.key}", mix, keep, w, w, prob.density_at_means(),
+                                    regions, k)
+    return triples
 
 
 __all__ = ["learn_placements", "fit_places", "FittedPlaces", "FitSummary", "DEFAULT_K", "MAX_COMPONENTS",

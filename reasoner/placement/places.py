@@ -1,10 +1,15 @@
 """Placement facts read back: the latest stored model of each class as a probability map
 (``queries/placement_mixtures.rq``) and as candidate places (``queries/placement_places.rq``).
+
+Given a time (``at``), a class whose places depend on the time is read from its context model in force
+then (``queries/placement_context_places.rq``: the SPARQL selects the context by its day part and the
+weekday its day kind holds); the others keep their pooled model.
 """
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from datetime import datetime
 
 import numpy as np
 
@@ -12,8 +17,22 @@ from kb.queries import select
 from kb.store import Store
 
 
-def stored_models(store: Store) -> dict[str, "PlacementProbability"]:  # noqa: F821
-    """Class IRI -> the probability map of its latest stored model (its asserted clusters)."""
+def _context_rows(store: Store, at: datetime, cls: str | None = None) -> dict[str, list[dict]]:
+    """Class IRI -> the rows of its context model in force at ``at`` (none for a class without one)."""
+    from reasoner.placement.context import _utc, day_part
+    from kb.vocab import tidy
+
+    t = _utc(at)
+    out: dict[str, list[dict]] = {}
+    for r in select(store, "placement_context_places", part=getattr(tidy, day_part(t)), weekday=t.isoweekday(),
+                    cls=cls).python_rows():
+        out.setdefault(str(r["class"]), []).append(r)
+    return out
+
+
+def stored_models(store: Store, at: datetime | None = None) -> dict[str, "PlacementProbability"]:  # noqa: F821
+    """Class IRI -> the probability map of its latest stored model (its asserted clusters); at time
+    ``at``, a class's context model in force then, where it has one."""
     from reasoner.placement import PlacementProbability
 
     latest: dict[str, str] = {}
@@ -24,6 +43,11 @@ def stored_models(store: Store) -> dict[str, "PlacementProbability"]:  # noqa: F
             continue  # an older model of the class
         parts.setdefault(cls, []).append((float(r["weight"]), [float(r["x"]), float(r["y"]), float(r["z"])],  # type: ignore[arg-type]
                                           json.loads(str(r["covariance"]))))
+    if at is not None:
+        for cls, rows in _context_rows(store, at).items():
+            if latest.get(cls) == str(rows[0]["pooled"]):
+                parts[cls] = [(float(r["weight"]), [float(r["x"]), float(r["y"]), float(r["z"])],  # type: ignore[arg-type]
+                               json.loads(str(r["covariance"]))) for r in rows]
     out = {}
     for cls, rows in parts.items():
         w = np.array([p[0] for p in rows])
@@ -66,14 +90,31 @@ class StoredModel:
     n_components: int
     window: tuple[str | None, str | None]
     places: tuple[Place, ...]
+    context: str | None = None      # the context model the places come from (read at a time), else None
+    day_part: str | None = None     # its day part and day kind (class IRIs), None for any
+    day_kind: str | None = None
 
 
 def _opt(v: object) -> str | None:
     return None if v is None else str(v)
 
 
-def stored_places(store: Store, cls: str | None = None) -> dict[str, StoredModel]:
-    """Class IRI -> its latest stored model with its places, most probable first."""
+def _place(r: dict, model: str, c: str) -> Place:
+    z = r["z"]
+    w = float(r["weight"])  # type: ignore[arg-type]
+    return Place(
+        str(r["cluster"]), model, c, float(r["probability"]) if r["probability"] is not None else w,  # type: ignore[arg-type]
+        None if r["cost"] is None else int(r["cost"]), w,  # type: ignore[arg-type]
+        (float(r["x"]), float(r["y"]), None if z is None else float(z)),  # type: ignore[arg-type]
+        np.asarray(json.loads(str(r["covariance"])), dtype=float),
+        None if r["density"] is None else float(r["density"]),  # type: ignore[arg-type]
+        _opt(r["region"]), _opt(r["regionLabel"]), _opt(r["furniture"]), _opt(r["furnitureLabel"]))
+
+
+def stored_places(store: Store, cls: str | None = None, at: datetime | None = None) -> dict[str, StoredModel]:
+    """Class IRI -> its latest stored model with its places, most probable first; at time ``at``, the
+    places of its context model in force then, where it has one (``context``, ``day_part``, ``day_kind``
+    say which; ``sample_count`` is then that context's)."""
     rows = select(store, "placement_places", cls=cls).python_rows()
     latest: dict[str, tuple[str, str]] = {}
     for r in rows:
@@ -90,20 +131,50 @@ def stored_places(store: Store, cls: str | None = None) -> dict[str, StoredModel
             out[c] = StoredModel(str(r["model"]), c, _opt(r["fittedAt"]), int(r["sampleCount"]),  # type: ignore[arg-type]
                                  str(r["covarianceType"]), int(r["nComponents"]),  # type: ignore[arg-type]
                                  (_opt(r["windowStart"]), _opt(r["windowEnd"])), ())
-        z = r["z"]
-        w = float(r["weight"])  # type: ignore[arg-type]
-        places.setdefault(c, []).append(Place(
-            str(r["cluster"]), str(r["model"]), c, float(r["probability"]) if r["probability"] is not None else w,  # type: ignore[arg-type]
-            None if r["cost"] is None else int(r["cost"]), w,  # type: ignore[arg-type]
-            (float(r["x"]), float(r["y"]), None if z is None else float(z)),  # type: ignore[arg-type]
-            np.asarray(json.loads(str(r["covariance"])), dtype=float),
-            None if r["density"] is None else float(r["density"]),  # type: ignore[arg-type]
-            _opt(r["region"]), _opt(r["regionLabel"]), _opt(r["furniture"]), _opt(r["furnitureLabel"])))
+        places.setdefault(c, []).append(_place(r, str(r["model"]), c))
+    contexts: dict[str, tuple[dict, list[Place]]] = {}
+    if at is not None:
+        for c, crows in _context_rows(store, at, cls).items():
+            if c in out and out[c].model == str(crows[0]["pooled"]):
+                contexts[c] = (crows[0], [_place(r, str(r["model"]), c) for r in crows])
+                places[c] = contexts[c][1]
     for c, m in out.items():
         ordered = tuple(sorted(places[c], key=lambda p: (-p.probability, p.cluster)))
         out[c] = StoredModel(m.model, m.cls, m.fitted_at, m.sample_count, m.covariance_type, m.n_components,
                              m.window, ordered)
+        if c in contexts:
+            r = contexts[c][0]
+            out[c] = replace(out[c], context=str(r["model"]), day_part=_opt(r["dayPart"]), day_kind=_opt(r["dayKind"]),
+                             sample_count=int(r["sampleCount"]))  # type: ignore[arg-type]
     return out
 
 
-__all__ = ["stored_models", "stored_places", "StoredModel", "Place"]
+@dataclass(frozen=True)
+class ContextScheme:
+    """How a class's stored model depends on the time: the scheme chosen and the evidence."""
+
+    model: str
+    cls: str
+    scheme: str
+    gain: float | None
+    folds_won: str | None
+    contexts: tuple[tuple[str | None, str | None, int], ...]  # (day part, day kind, detections) per context
+
+
+def stored_schemes(store: Store, cls: str | None = None) -> dict[str, ContextScheme]:
+    """Class IRI -> the context scheme of its latest stored model (``queries/placement_context_schemes.rq``);
+    classes learned without contexts are absent."""
+    latest = {c: m.model for c, m in stored_places(store, cls).items()}
+    rows: dict[str, list[dict]] = {}
+    for r in select(store, "placement_context_schemes", cls=cls).python_rows():
+        if latest.get(str(r["class"])) == str(r["model"]):
+            rows.setdefault(str(r["class"]), []).append(r)
+    return {c: ContextScheme(str(rs[0]["model"]), c, str(rs[0]["scheme"]),
+                             None if rs[0]["gain"] is None else float(rs[0]["gain"]),  # type: ignore[arg-type]
+                             _opt(rs[0]["foldsWon"]),
+                             tuple((_opt(r["dayPart"]), _opt(r["dayKind"]), int(r["contextSamples"]))  # type: ignore[arg-type]
+                                   for r in rs if r["context"] is not None))
+            for c, rs in rows.items()}
+
+
+__all__ = ["stored_models", "stored_places", "stored_schemes", "ContextScheme", "StoredModel", "Place"]

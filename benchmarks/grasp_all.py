@@ -77,6 +77,10 @@ def episode(kind_name: str, out_dir: Path, habits: Habits) -> dict:
         row["seconds"] = round(time.perf_counter() - t0, 1)
         trace = [(e.step.action, e.step.args, e.outcome) for e in result.trace]
         row["picked"] = any(a == "pick" and o is Outcome.SUCCEEDED for a, _, o in trace)
+        used = [e["note"].split(" grasp")[0] for e in result.log if e["event"] == "action_end"
+                and e["action"] == "pick" and e["outcome"] == "succeeded" and " grasp" in e.get("note", "")]
+        if used:  # the grasp the executor used (it also weighs how the object faces the arm)
+            row["grasp"] = used[0]
         placed = [args[2] for a, args, o in trace if a == "place" and o is Outcome.SUCCEEDED]
         row["placed"] = placed[-1] if placed else None
         row["rank"] = [c for c, _ in cands].index(row["placed"]) + 1 if row["placed"] else None

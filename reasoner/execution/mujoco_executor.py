@@ -5,16 +5,21 @@ Names are the sim's own: a spot is a region id (``fridge_shelf_1``), a location 
 Every outcome is decided by looking at the physics state after acting (``checks``), with the
 taxonomy of ``statemachine.Outcome``:
 
-* pick: not at the location / item not in its spot -> PRECONDITION_FAILED; grasp missed ->
-  EXECUTION_FAILED; not on the tray afterwards -> POSTCONDITION_FAILED;
-* place: no room left in the spot for the item (``free_place_point``) -> PRECONDITION_FAILED;
-  cannot reach -> EXECUTION_FAILED; not at rest in the region after settling -> POSTCONDITION_FAILED;
+* pick: not at the location / item not in its spot / the robot cannot carry it
+  (``grasps.can_carry``) -> PRECONDITION_FAILED; grasp missed -> EXECUTION_FAILED; not on the
+  tray on its resting face afterwards -> POSTCONDITION_FAILED;
+* place: no room left in the spot for the item (``free_place.free_place_pose``), no room above it
+  for the hand, or the free place out of the arm's reach -> PRECONDITION_FAILED; cannot reach ->
+  EXECUTION_FAILED; not let go of, at rest, inside the region, on its resting face and clear of its
+  neighbours after settling (``checks.placed_checks``) -> POSTCONDITION_FAILED;
 * open: the door did not swing open -> EXECUTION_FAILED; close: not shut -> POSTCONDITION_FAILED.
 
-How the one-armed robot works (``motions``): it carries an item on its tray, so its hand is free for
-doors; it opens a door by its handle from a stance outside the door's swing (the hinge's hold-open
-friction keeps it open), takes an item off the tray standing back from the furniture and drives in
-with it held, and closes a wide-open door by pinching its free edge and sweeping it shut.
+How the one-armed robot works (``motions``; holding, the tray and setting down: ``handling``): it
+picks each item with the grasp its geometry calls for (``grasps``: from the side, opened wide, or
+pinched from above), carries it on its tray, so its hand is free for doors; it opens a door by its
+handle from a stance outside the door's swing (the hinge's hold-open friction keeps it open), takes
+an item off the tray standing back from the furniture and drives in with it held, and closes a
+wide-open door by pinching its free edge and sweeping it shut.
 
 Failure injection, seeded: ``grasp_failure_rate`` shifts where the robot believes the object is
 (a perception error of ``MISS_OFFSET``), so the grasp really misses; ``door_stuck_rate`` gives the
@@ -31,9 +36,10 @@ from collections.abc import Callable, Mapping
 import numpy as np
 
 from reasoner.execution import checks, grasps
-from reasoner.execution.free_place import DROP, GeometryMap, free_place_pose, geometry_of, object_yaw
-from reasoner.execution.motions import actuation, arm, base, doors, grasping, kinematics
 from reasoner.execution.action_log import ActionLog
+from reasoner.execution.free_place import DROP, GeometryMap, free_place_pose, geometry_of, object_yaw
+from reasoner.execution.handling import Hand
+from reasoner.execution.motions import actuation, arm, base, doors, grasping, kinematics
 from reasoner.execution.statemachine import Outcome
 from sim import robot as robot_model
 from sim.env import HomeEnv
@@ -46,22 +52,6 @@ MISS_OFFSET = 0.13
 STUCK_FRICTION = 200.0
 #: A door counts as opened when it swung at least this far (rad).
 OPENED = math.radians(60)
-#: Horizontal wrist distance from the shoulder (m) when reaching into a cabinet level: the arm (0.8 m)
-#: almost straight.
-INSERT_REACH = 0.72
-#: How far above its spot a held item is carried in (m): clear of the spot's surface, and low enough
-#: under a shelf above for the forearm.
-INSERT_ABOVE = 0.03
-#: How near (m) its target the hand must get an item to let go of it: farther than a grasp may be
-#: (an arm stretched into a shelf stops a few centimetres short); the place's checks then say
-#: whether it stands where it should.
-PLACE_TOLERANCE = 0.05
-#: The same for an item held from above (the wrist is a hand's length above it).
-INSERT_ABOVE_TOP = 0.01
-#: How far back from its work pose the robot takes an item off its tray (m), or less where furniture
-#: behind it leaves less room (the coffee table behind the desk's work pose).
-STANDOFF = 0.3
-STANDOFF_LEAST = 0.12
 #: Room (m) the arm needs between the shoulder and an open door, to change poses out to the side.
 WORK_ROOM = 0.45
 #: Above this door angle (rad) the robot closes a door by its free edge, not its handle.
@@ -94,7 +84,7 @@ class MujocoExecutor:
                  door_stuck_rate: float = 0.0, seed: int = 0, forced: Mapping[str, int] | None = None,
                  geometry: GeometryMap | None = None) -> None:
         self.env = env
-        self.geometry = dict(geometry or {})  # item -> (shape, size): the KB's class geometry
+        self.hand = Hand(env, geometry)
         self.home = env.home
         self.log = log or ActionLog(None)
         self.grasp_failure_rate, self.door_stuck_rate = grasp_failure_rate, door_stuck_rate
@@ -104,8 +94,6 @@ class MujocoExecutor:
         self._belief: dict[str, np.ndarray] = {}  # where the robot believes each item is
         self._note = ""
         self.injected: list[str] = []
-        self._grasps: dict[str, grasps.Grasp] = {}  # the grasp each item was picked with
-        self._short = 0.0  # how far short of its axis the hand holds what it holds from the side
 
     # -- helpers -------------------------------------------------------------------------------------
     def _inject(self, kind: str, rate: float) -> bool:
@@ -162,15 +150,6 @@ class MujocoExecutor:
         arm.tuck(self.env)
         return base.drive_to(self.env, goal)
 
-    def _standoff(self, work):
-        """The pose straight back from ``work`` where the robot works over its tray: ``STANDOFF`` back,
-        or as far as there is room for the base (the least: ``STANDOFF_LEAST``)."""
-        for back in np.linspace(STANDOFF, STANDOFF_LEAST, 7):
-            pose = kinematics.base_point(work, -float(back), 0.0, 0.0)[:2] + (work[2],)
-            if base.free_at(self.env, pose[0], pose[1]):
-                return pose
-        return pose
-
     def _fail(self, outcome: Outcome, note: str) -> Outcome:
         self._note = note
         return outcome
@@ -182,71 +161,6 @@ class MujocoExecutor:
             yaw = self.env.base_pose()[2]
             pos = pos + MISS_OFFSET * np.array([math.cos(yaw - math.pi / 2), math.sin(yaw - math.pi / 2), 0.0])
         return pos
-
-    def _shape(self, item: str) -> tuple[str, tuple[float, ...], grasps.Grasp]:
-        """The item's shape, size and grasp: the one it was picked with (it lies on the tray that way)."""
-        shape, size = geometry_of(self.env, item, self.geometry)
-        return shape, size, self._grasps.get(item) or grasps.choose_grasp(shape, size)
-
-    def _take(self, item: str, at, shape: str, size, grasp: grasps.Grasp) -> bool:
-        """Hold the item whose grasp point (on its axis) is ``at`` with its grasp: from above, or from
-        the side, closing across whatever extent of it faces the fingers from the shoulder of the
-        base as it is, short of its axis if it is wide."""
-        env = self.env
-        h = grasps.footprint(shape, size)[2] / 2
-        yaw = object_yaw(env, item)
-        if grasp.top:
-            # Round, any way across will do: across the arm's plane, so the fingers leave along it
-            # clear of the object's sides (pointing down in a shelf, the hand may have no room to rise).
-            closing = yaw + grasp.across
-            if shape != "box":  # on the tray, as it was set down there (``_tray_target``)
-                x, y, base_yaw = env.base_pose()
-                on_tray = math.hypot(at[0] - x, at[1] - y) < robot_model.BASE_RADIUS
-                closing = base_yaw if on_tray else kinematics.heading_to(env.base_pose(), at) + math.pi / 2
-            return grasping.pinch_at(env, item, at, h, grasp.opening, grasp.close, closing)
-        heading = kinematics.heading_to(env.base_pose(), at)
-        offset, width = grasps.side_fit(shape, size, grasp.hold, grasps.extent_along(shape, size, heading - yaw),
-                                        grasps.extent_along(shape, size, heading + math.pi / 2 - yaw))
-        fingers = grasps.fingers_for(width)
-        if fingers is None:
-            return False
-        self._short = offset
-        at = np.asarray(at, dtype=float) - offset * np.array([math.cos(heading), math.sin(heading), 0.0])
-        return grasping.grasp_at(env, item, at, h, *fingers, short=offset)
-
-    def _tray_target(self, shape: str, size, grasp: grasps.Grasp) -> tuple[tuple[float, float, float], float]:
-        """Where the grasp site sets the item down on the tray, and (held from above) the map yaw the
-        fingers close along there."""
-        length, width, height = grasps.footprint(shape, size)
-        # Held from above it lies across the tray (``grasping.tray_lie``); from the side its length
-        # points forwards.
-        turn, across, depth = grasping.tray_lie(length, width) if grasp.top else (0.0, width, length)
-        # Held short of its axis, the object stands that much ahead of the hand: its centre on the spot.
-        short = 0.0 if grasp.top else self._short
-        point = grasping.tray_point(self.env, height / 2, grasp.hold, grasping.tray_height(across, depth), short, depth)
-        return point, self.env.base_pose()[2] + turn + math.pi / 2
-
-    def _onto_tray(self, item: str, shape: str, size, grasp: grasps.Grasp, work) -> bool:
-        """From holding the item over where it was: onto the tray. Held from above, the robot first
-        backs off (the elbow sticks out ahead of the base while the hand points down at the tray)."""
-        env = self.env
-        if not grasp.top:
-            return grasping.put_down(env, self._tray_target(shape, size, grasp)[0], opening=grasp.opening)
-        grasping.lift_off(env)
-        base.drive_segment(env, self._standoff(work))
-        return grasping.set_down_from_above(env, *self._tray_target(shape, size, grasp), grasp.opening)
-
-    def _let_go(self, grasp: grasps.Grasp) -> None:
-        """After a miss: open the fingers as wide as they came in (closed on a wide object, the normal
-        opening would still hold it, and drag it along), then tuck."""
-        actuation.gripper(self.env, max(grasp.opening, robot_model.GRIPPER_OPEN), 0.15)
-        arm.tuck(self.env)
-        actuation.gripper(self.env, robot_model.GRIPPER_OPEN, 0.1)
-
-    def _closing_now(self) -> float:
-        """The map yaw the fingers close along now (the gripper's y axis)."""
-        _, rot = self.env.grasp_site_pose()
-        return math.atan2(rot[1, 1], rot[0, 1])
 
     # -- actions ---------------------------------------------------------------------------------------
     @_logged
@@ -272,7 +186,7 @@ class MujocoExecutor:
     @_logged
     def pick(self, robot: str, item: str, spot: str, location: str) -> Outcome:
         env = self.env
-        shape, size = geometry_of(env, item, self.geometry)
+        shape, size = geometry_of(env, item, self.hand.geometry)
         h = grasps.footprint(shape, size)[2] / 2
         if spot == TRAY_SPOT and self.carrying == item and grasping.on_tray(env, item, h):
             return Outcome.SUCCEEDED  # a replanned task starts with the item already on the tray
@@ -289,16 +203,16 @@ class MujocoExecutor:
         work = env.base_pose()
         seen = self._perceive(item)
         facing = kinematics.heading_to(work, seen) - object_yaw(env, item)
-        grasp = self._grasps[item] = grasps.choose_grasp(shape, size, facing)
+        grasp = self.hand.grasps[item] = grasps.choose_grasp(shape, size, facing)
         seen = seen + np.array([0.0, 0.0, grasp.hold])
-        if not self._take(item, seen, shape, size, grasp):
-            self._let_go(grasp)
+        if not self.hand.take(item, seen, shape, size, grasp):
+            self.hand.let_go(grasp)
             return self._fail(Outcome.EXECUTION_FAILED, f"{grasp.kind.value} grasp missed")
-        ok = self._onto_tray(item, shape, size, grasp, work)
+        ok = self.hand.onto_tray(item, shape, size, grasp, work)
         if not ok and env.held == item:  # could not reach the tray: set it back where it was
             if grasp.top:
                 base.drive_segment(env, work)
-                grasping.set_down_from_above(env, seen, self._closing_now(), grasp.opening)
+                grasping.set_down_from_above(env, seen, self.hand.closing_now(), grasp.opening)
             else:
                 grasping.put_down(env, seen, opening=grasp.opening)
             env.release()
@@ -312,24 +226,6 @@ class MujocoExecutor:
         self._note = f"{grasp.kind.value} grasp"
         return Outcome.SUCCEEDED
 
-    def _place_work_pose(self, location: str, region, target, grasp: grasps.Grasp):
-        """Where the base stands to set an item down at ``target``: the location's work pose, or, into
-        a cabinet level, farther back so the arm goes in almost straight (bent at the elbow, it would
-        put the elbow or the forearm on the shelf board above or below)."""
-        work = self._work_pose(location) or self.env.base_pose()
-        if region.relation != "inside":
-            return work
-        c, s_ = math.cos(work[2]), math.sin(work[2])
-        along = (target[0] - work[0]) * c + (target[1] - work[1]) * s_
-        # The wrist is HAND behind a level hand's grasp site, right above a hand pointing down. Below
-        # the lowest shoulder, the arm reaches less far out the lower the wrist is.
-        hand = 0.0 if grasp.top else robot_model.HAND
-        drop = kinematics.SHOULDER[1] + robot_model.TORSO_RANGE[0] - (target[2] + robot_model.HAND - hand)
-        arm_length = 0.95 * (robot_model.UPPER_ARM + robot_model.FOREARM)
-        out = min(INSERT_REACH, math.sqrt(max(arm_length ** 2 - max(drop, 0.0) ** 2, 0.0)))
-        back = along - (out + hand + kinematics.SHOULDER[0])
-        return (work[0] + back * c, work[1] + back * s_, work[2])
-
     @_logged
     def place(self, robot: str, item: str, spot: str, location: str) -> Outcome:
         env = self.env
@@ -339,41 +235,41 @@ class MujocoExecutor:
         door = next((d for d in self.home.doors if d.furniture == region.furniture), None)
         if door is not None and env.door_angle(door.id) < OPENED - math.radians(15):
             return self._fail(Outcome.PRECONDITION_FAILED, f"{door.id} is shut")
-        shape, size, grasp = self._shape(item)
+        shape, size, grasp = self.hand.shape(item)
         h = grasps.footprint(shape, size)[2] / 2
         room = 2 * region.half_extents[2]
         if region.relation == "inside" and grasps.headroom(grasp, shape, size) > room:
             return self._fail(Outcome.PRECONDITION_FAILED, f"{spot} is {room:.2f} m high: no room above {item} for "
                               f"the hand ({grasp.kind.value} grasp needs {grasps.headroom(grasp, shape, size):.2f} m)")
-        pose = free_place_pose(env, spot, item, self.geometry, turnable=grasp.top,
+        pose = free_place_pose(env, spot, item, self.hand.geometry, turnable=grasp.top,
                                into=grasp.top and region.relation == "inside")
         if pose is None:
             seen = checks.objects_in(env, region, exclude=(item,))
             return self._fail(Outcome.PRECONDITION_FAILED, f"{spot} occupied (no room left beside {', '.join(seen)})")
         target = (pose.x, pose.y, pose.z + grasp.hold + DROP)
-        work = self._place_work_pose(location, region, target, grasp)
+        work = self.hand.place_work_pose(self._work_pose(location) or env.base_pose(), region, target, grasp)
         if kinematics.solve_level(work, target, pitch=math.pi / 2 if grasp.top else 0.0) is None:
             return self._fail(Outcome.PRECONDITION_FAILED, f"{spot}: the free place for {item} is out of the arm's "
                               f"reach with a {grasp.kind.value} grasp")
         # Take the item off the tray standing back from the furniture (the elbow sticks out ahead of
         # the base while the hand is over the tray, and would hit a tall cabinet), bring it to where
         # it goes in before the spot, drive in with the arm held still, set it down, back out.
-        standoff = self._standoff(work)
+        standoff = self.hand.standoff(work)
         arm.tuck(env)
         if not base.drive_to(env, standoff):
             return self._fail(Outcome.EXECUTION_FAILED, f"base did not reach the stand-off pose at {location}")
         tray_pos, _ = env.object_pose(item)
-        if not self._take(item, tray_pos + np.array([0.0, 0.0, grasp.hold]), shape, size, grasp):
-            self._let_go(grasp)
+        if not self.hand.take(item, tray_pos + np.array([0.0, 0.0, grasp.hold]), shape, size, grasp):
+            self.hand.let_go(grasp)
             return self._fail(Outcome.EXECUTION_FAILED, f"could not take {item} from the tray")
-        ok = self._set_down(item, target, pose.yaw, grasp, region, work, standoff)
+        ok = self.hand.set_down(item, target, pose.yaw, grasp, region, work, standoff)
         if not ok:  # put it back on the tray so the robot still carries it
             if env.held == item:
                 base.drive_segment(env, standoff)
                 if grasp.top:
-                    grasping.set_down_from_above(env, *self._tray_target(shape, size, grasp), grasp.opening)
+                    grasping.set_down_from_above(env, *self.hand.tray_target(shape, size, grasp), grasp.opening)
                 else:
-                    grasping.put_down(env, self._tray_target(shape, size, grasp)[0], opening=grasp.opening)
+                    grasping.put_down(env, self.hand.tray_target(shape, size, grasp)[0], opening=grasp.opening)
             actuation.gripper(env, robot_model.GRIPPER_OPEN, 0.1)
             arm.tuck(env)
             return self._fail(Outcome.EXECUTION_FAILED, f"cannot reach {spot}")
@@ -391,56 +287,6 @@ class MujocoExecutor:
                               f"{', touching ' + ', '.join(touching) if touching else ''})")
         self._note = f"{grasp.kind.value} grasp, yaw {math.degrees(object_yaw(env, item)):.0f} deg"
         return Outcome.SUCCEEDED
-
-    def _set_down(self, item: str, target, yaw: float, grasp: grasps.Grasp, region, work, standoff) -> bool:
-        """Holding the item at the stand-off pose: lift it off the tray, bring it to where it goes in
-        before the spot, drive in with the arm held still, set it down at ``target`` (turned to
-        ``yaw`` when held from above), let go, back out."""
-        env = self.env
-        shape = geometry_of(env, item, self.geometry)[0]
-        if not grasp.top and self._short:  # held short of its axis: the hand stops short of the spot
-            heading = kinematics.heading_to(work, target)
-            target = (target[0] - self._short * math.cos(heading), target[1] - self._short * math.sin(heading), target[2])
-        # In level and low: just above the spot's height, the shoulder at the wrist's height, so the
-        # forearm passes under a shelf above (held higher, it slopes up onto the shelf's front edge).
-        # From above onto an open surface: in high over it, then straight down.
-        back, up = (0.05, grasping.TOP_RISE) if grasp.top and region.relation != "inside" else (0.1, INSERT_ABOVE)
-        if grasp.top and region.relation == "inside":
-            up = INSERT_ABOVE_TOP  # the wrist is already well above the item: keep it under the shelf above
-        pre = kinematics.side_approach_from(work, target, back, up)
-        u, v, z = kinematics.to_base(work, pre)
-        wrist = z + (robot_model.HAND if grasp.top else 0.0)
-        torso = float(np.clip(wrist - kinematics.SHOULDER[1], *robot_model.TORSO_RANGE))
-        roll = None
-        if grasp.top:
-            # The fingers keep their hold on the item: turn them by as much as the item must turn.
-            closing = self._closing_now() + (yaw - object_yaw(env, item))
-            if shape != "box":  # round: across the arm's plane at the spot (see ``_take``)
-                closing = kinematics.heading_to(work, target) + math.pi / 2
-            held = kinematics.base_point(standoff, u, v, z)
-            roll = kinematics.roll_for(kinematics.heading_to(standoff, held), closing,
-                                       near=float(env.data.ctrl[actuation.actuator(env, robot_model.ARM_JOINTS[-1])]))
-        if not (grasping.lift_off(env) and arm.reach(env, kinematics.base_point(standoff, u, v, z), 0.8,
-                                                     torso=torso, roll=roll) < 0.05):
-            return False
-        base.drive_segment(env, work)
-        final = None if roll is None else kinematics.roll_for(kinematics.heading_to(work, target), closing, near=roll)
-        if arm.reach(env, target, 0.6, roll=final) >= PLACE_TOLERANCE:
-            base.drive_segment(env, standoff)
-            return False
-        env.release()
-        actuation.gripper(env, grasp.opening, 0.2)
-        if grasp.top:
-            # Pointing down, the fingers reach down beside the object: straight up off it first (as far
-            # as a shelf above leaves room), then back; sideways, they would drag it along.
-            top = region.floor_z + 2 * region.half_extents[2] if region.relation == "inside" else math.inf
-            up = min(grasps.TOP_DEPTH + 0.03, top - (target[2] + robot_model.HAND + 0.05))
-            if up > 0.0:
-                arm.reach(env, (target[0], target[1], target[2] + up), 0.4)
-            pre = (pre[0], pre[1], max(pre[2], target[2] + up))
-        arm.reach(env, pre, 0.4)
-        base.drive_segment(env, standoff)
-        return True
 
     def _grip_from_outside(self, geo):
         """Drive to the door's outer stance (outside its swing) and grip the handle: the grip, or the

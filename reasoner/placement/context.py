@@ -77,6 +77,34 @@ class Context:
         return kind or "any time"
 
 
+def context_from_key(key: str) -> Context:
+    """The context of a key such as "Morning-Weekday", "Weekend" or "any"."""
+    part = kind = None
+    for name in key.split("-"):
+        if any(name == n for n, _, _ in DAY_PARTS):
+            part = name
+        elif name in DAY_KINDS:
+            kind = name
+        elif name != "any":
+            raise ValueError(f"not a time context: {key!r}")
+    return Context(part, kind)
+
+
+def in_context(key: str, seconds: np.ndarray) -> np.ndarray:
+    """Which of these times (POSIX seconds) fall in the context of ``key``."""
+    ctx = context_from_key(key)
+    seconds = np.asarray(seconds, dtype=float)
+    inside = np.ones(len(seconds), dtype=bool)
+    if ctx.day_part is not None:
+        _, a, b = next(p for p in DAY_PARTS if p[0] == ctx.day_part)
+        hour = (seconds % 86400) // 3600
+        inside &= (hour >= a) & (hour < b)
+    if ctx.day_kind is not None:
+        dow = ((seconds // 86400).astype(np.int64) + 3) % 7 + 1
+        inside &= np.isin(dow, DAY_KINDS[ctx.day_kind])
+    return inside
+
+
 def hours(part: str) -> str:
     start, end = next((a, b) for n, a, b in DAY_PARTS if n == part)
     return f"{start:02d}:00-{end:02d}:00 UTC"
@@ -241,4 +269,4 @@ def choose_context(mixture, keep: np.ndarray, points: np.ndarray, seconds: np.nd
 
 
 __all__ = ["Context", "ContextChoice", "DAY_KINDS", "DAY_PARTS", "SCHEMES", "choose_context", "context_at",
-           "day_part", "hours"]
+           "context_from_key", "day_part", "hours", "in_context"]

@@ -2,6 +2,12 @@
 object (one object is seen from several stops), whose probability under the stored model of their class
 (``PlacementProbability``, read back from the KB by `places.stored_models`) is below ``MISPLACED_BELOW``,
 with a few semantic rules on top (see `misplaced`).
+
+Placement depends on the time (`context`): a patrol is judged by the context models in force at its own
+time (its first sighting), or at the time asked for; a class without time dependence by its pooled model.
+In context, a region is one of the class's usual ones when a place in it holds at least
+``MIN_CONTEXT_SHARE`` of the context's placements, and the days memory saw the class there are counted
+within the same context: the breakfast cups' table is no usual place for a cup at 21:00.
 """
 from __future__ import annotations
 
@@ -28,6 +34,8 @@ SAME_OBJECT = 0.15
 MIN_CONFIDENCE = 0.55
 #: A region where memory saw a class on this many distinct days is one of its (rare) habits.
 MIN_REGION_DAYS = 3
+#: In a time context, a place holding less than this share of the context's placements is not usual.
+MIN_CONTEXT_SHARE = 0.05
 
 
 @dataclass(frozen=True)
@@ -56,6 +64,7 @@ class _Sighting:
     position: tuple[float, float, float]
     confidence: float
     episode: str | None = None
+    time: datetime | None = None
 
 
 def _merge(sightings: Sequence[_Sighting]) -> list[list[_Sighting]]:
@@ -92,10 +101,12 @@ def patrol_sightings(store: Store, episode: str | None = None) -> list[_Sighting
     for r in rows:
         conf = r["confidence"]
         obj = r["object"]
+        t = r.get("time")
         out.append(_Sighting(r["detection"].value, r["class"].value, None if obj is None else obj.value,  # type: ignore[union-attr]
                              (float(r["x"].value), float(r["y"].value), float(r["z"].value)),  # type: ignore[union-attr]
                              1.0 if conf is None else float(conf.value),
-                             None if r["episode"] is None else r["episode"].value))  # type: ignore[union-attr]
+                             None if r["episode"] is None else r["episode"].value,  # type: ignore[union-attr]
+                             None if t is None else datetime.fromisoformat(t.value.replace("Z", "+00:00"))))  # type: ignore[union-attr]
     return out
 
 @dataclass
@@ -110,6 +121,47 @@ class MisplacedContext:
     locator: Locator
     store: Store
     excluded: str | None = None
+    #: class -> its context choice (`context.ContextChoice`) and kept means, for a held-out context; the
+    #: loaded context reads the stored context models instead (`at`).
+    choices: dict | None = None
+
+    def at(self, t: datetime | None) -> tuple[dict, dict[str, set[str]], dict[str, str]]:
+        """The models, usual regions and context keys (class -> "Morning-Weekday", for the classes that
+        have one) in force at time ``t``: the pooled ones where a class has no context then."""
+        if t is None:
+            return self.models, self.usual, {}
+        from reasoner.placement.context import _utc, day_part
+
+        t = _utc(t)
+        key = (day_part(t), t.isoweekday())
+        if not hasattr(self, "_at"):
+            self._at: dict[tuple[str, int], tuple[dict, dict[str, set[str]], dict[str, str]]] = {}
+        if key not in self._at:
+            models, usual, keys = dict(self.models), dict(self.usual), {}
+            if self.choices is None:
+                for c, m in stored_places(self.store, at=t).items():
+                    if m.context is None or c not in models:
+                        continue
+                    models[c] = _probability(m.places)
+                    usual[c] = {p.region for p in m.places if p.region and p.probability >= MIN_CONTEXT_SHARE}
+                    keys[c] = m.context.rsplit("/context-", 1)[-1]
+            else:
+                from reasoner.placement import PlacementProbability
+                from reasoner.placement.context import context_at
+
+                for c, (choice, fitted, regions) in self.choices.items():
+                    if choice.scheme == "pooled":
+                        continue
+                    ctx = context_at(choice.scheme, t)
+                    if ctx not in choice.weights:
+                        continue
+                    w = choice.weights[ctx]
+                    mix, keep = fitted.mixture, fitted.keep
+                    models[c] = PlacementProbability(w, mix.means[keep], mix.covariances[keep])
+                    usual[c] = {r for r, share in zip(regions, w) if r and share >= MIN_CONTEXT_SHARE}
+                    keys[c] = ctx.key
+            self._at[key] = (models, usual, keys)
+        return self._at[key]
 
     @classmethod
     def load(cls, store: Store, tolerance: float = 0.05) -> "MisplacedContext":
@@ -144,18 +196,32 @@ class MisplacedContext:
             self._lookalikes = lookalike_classes(self.memory())
         return self._lookalikes.get(cls, set())
 
-    def region_days(self, cls: str) -> dict[str, int]:
+    def region_days(self, cls: str, context: str | None = None) -> dict[str, int]:
         """Region IRI -> on how many distinct days memory saw ``cls`` there, within the models' window and
-        without the excluded patrol (every class at once, on first use: one vectorised box test)."""
+        without the excluded patrol (every class at once, on first use: one vectorised box test); with
+        ``context`` (a key such as "Morning-Weekday"), only the detections made in that context."""
         if not hasattr(self, "_days_by_class"):
             days: dict[str, dict[str, set[int]]] = {}
+            self._region_of: dict[str, tuple[list, np.ndarray]] = {}
             for c, data in class_samples(self.store, memory=self.memory(), exclude_episode=self.excluded).items():
                 per = days.setdefault(c, {})
-                for (region, _), t in zip(self.locator.regions(data.points), data.seconds):
+                regions = [r for r, _ in self.locator.regions(data.points)]
+                self._region_of[c] = (regions, data.seconds)
+                for region, t in zip(regions, data.seconds):
                     if region is not None:
                         per.setdefault(region, set()).add(int(t // 86400))
             self._days_by_class = {c: {r: len(d) for r, d in per.items()} for c, per in days.items()}
-        return self._days_by_class.get(cls, {})
+        if context is None:
+            return self._days_by_class.get(cls, {})
+        from reasoner.placement.context import in_context
+
+        regions, seconds = self._region_of.get(cls, ([], np.zeros(0)))
+        keys = in_context(context, seconds)
+        per: dict[str, set[int]] = {}
+        for region, t, k in zip(regions, seconds, keys):
+            if region is not None and k:
+                per.setdefault(region, set()).add(int(t // 86400))
+        return {r: len(d) for r, d in per.items()}
 
     def without(self, episode: str | None) -> "MisplacedContext":
         """The evidence for judging ``episode``: this context when the models' memory does not hold that
@@ -173,13 +239,22 @@ class MisplacedContext:
         if episode not in self._held_out:
             from reasoner.placement.facts import fit_places
 
-            places = fit_places(class_samples(self.store, memory=self.memory(), exclude_episode=episode))
+            from reasoner.placement.context import choose_context
+
+            data = class_samples(self.store, memory=self.memory(), exclude_episode=episode)
+            places = fit_places(data)
             means = {c: f.mixture.means[f.keep] for c, f in places.items()}  # type: ignore[attr-defined]
             flat = [m for c in places for m in means[c]]
             regions = iter(self.locator.regions(flat) if flat else [])
-            usual = {c: {r for r, _ in (next(regions) for _ in means[c]) if r} for c in places}
+            region_of = {c: [r for r, _ in (next(regions) for _ in means[c])] for c in places}
+            usual = {c: {r for r in region_of[c] if r} for c in places}
+            # The time contexts learned again too, when the stored facts have them.
+            choices = {}
+            if self._has_contexts():
+                choices = {c: (choose_context(f.mixture, f.keep, data[c].points, data[c].seconds), f, region_of[c])
+                           for c, f in places.items()}
             held = MisplacedContext({c: f.probability() for c, f in places.items()}, self.portable, usual,
-                                    self.locator, self.store, excluded=episode)
+                                    self.locator, self.store, excluded=episode, choices=choices)
             held._window, held._memory, held._base = self.window(), self.memory(), self
             if hasattr(self, "_lookalikes"):
                 held._lookalikes = self._lookalikes
@@ -187,6 +262,13 @@ class MisplacedContext:
                 held._patrols = self._patrols
             self._held_out[episode] = held
         return self._held_out[episode]
+
+    def _has_contexts(self) -> bool:
+        if not hasattr(self, "_contexts_stored"):
+            from reasoner.placement.places import stored_schemes
+
+            self._contexts_stored = bool(stored_schemes(self.store))
+        return self._contexts_stored
 
     def episode(self, patrol: str | None) -> str | None:
         """`find_patrol`, with the patrols read once."""
@@ -202,7 +284,8 @@ class MisplacedContext:
 def misplaced(store: Store, *, below: float = MISPLACED_BELOW, patrol: str | None = None,
               min_confidence: float = MIN_CONFIDENCE, by_region: bool = True, min_days: int = MIN_REGION_DAYS,
               lookalikes: bool = True, context: MisplacedContext | None = None,
-              models: dict | None = None, held_out: bool = True) -> list[Misplaced]:
+              models: dict | None = None, held_out: bool = True, at: datetime | None = None,
+              contexts: bool = True) -> list[Misplaced]:
     """The objects of portable classes seen on a patrol (default the latest; a label or episode IRI)
     whose placement probability is below ``below``, least probable first, with the region they are in.
 
@@ -224,12 +307,18 @@ def misplaced(store: Store, *, below: float = MISPLACED_BELOW, patrol: str | Non
     of memory, its latest patrol included), the patrol is judged by the facts learned without it
     (`MisplacedContext.without`); given ``models`` are used as they are.
     ``context`` (`MisplacedContext.load`) carries the facts when evaluating many patrols.
+    ``at``: judge by the placement in force at this time (default the patrol's own time, its first
+    sighting); ``contexts`` False: by the pooled models whatever the time (the context-free judgement).
     """
     ctx = context if context is not None else MisplacedContext.load(store)
     sightings = patrol_sightings(store, ctx.episode(patrol))
     if models is None and sightings and held_out:
         ctx = ctx.without(sightings[0].episode)
-    models = ctx.models if models is None else models
+    when = None
+    if contexts:
+        when = at if at is not None else min((s.time for s in sightings if s.time is not None), default=None)
+    in_force, usual, keys = ctx.at(when) if models is None else (models, ctx.usual, {})
+    models = in_force
     groups = _merge([s for s in sightings if s.cls in ctx.portable])
     found = []
     for g in groups:
@@ -244,8 +333,8 @@ def misplaced(store: Store, *, below: float = MISPLACED_BELOW, patrol: str | Non
     for (g, pos, p), (region, label) in zip(found, where):
         cls = g[0].cls
         rests = ctx.locator.resting_region(region, pos)
-        if by_region and rests is not None and (rests in ctx.usual.get(cls, ())
-                                                or ctx.region_days(cls).get(rests, 0) >= min_days):
+        if by_region and rests is not None and (rests in usual.get(cls, ())
+                                                or ctx.region_days(cls, keys.get(cls)).get(rests, 0) >= min_days):
             continue
         if lookalikes and len(g) == 1 and any(other in models and models[other].probability(pos.reshape(1, 3))[0] >= below
                               for other in ctx.lookalikes(cls)):
@@ -256,4 +345,11 @@ def misplaced(store: Store, *, below: float = MISPLACED_BELOW, patrol: str | Non
 
 
 __all__ = ["misplaced", "Misplaced", "MisplacedContext", "patrol_sightings", "MISPLACED_BELOW", "MIN_CONFIDENCE",
-           "MIN_REGION_DAYS", "MIN_LOOKALIKE", "SAME_OBJECT", "SAME_SPOT"]
+           "MIN_REGION_DAYS", "MIN_CONTEXT_SHARE", "MIN_LOOKALIKE", "SAME_OBJECT", "SAME_SPOT"]
+
+
+def _probability(places) -> "PlacementProbability":  # noqa: F821
+    from reasoner.placement import PlacementProbability
+
+    w = np.array([p.weight for p in places])
+    return PlacementProbability(w / w.sum(), [list(p.mean) for p in places], [p.covariance for p in places])

@@ -8,6 +8,7 @@ import sys
 from kb import bootstrap, derived
 from kb.errors import EXIT_OK, UsageError
 from tidykb.cli._common import note, store_from
+from tidykb.cli.learn import parse_time
 
 HELP = "list the objects of a patrol that are out of place (needs `tidykb learn`)"
 
@@ -33,6 +34,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--geometric", action="store_true",
                         help="probability only: no region rules (regions where the class is kept or was often "
                              "seen) and no look-alike rule (a spot usual for a class this one is confused with)")
+    parser.add_argument("--at", type=parse_time, metavar="T",
+                        help="judge by the placement in force at T (ISO date/time; default the patrol's own time)")
+    parser.add_argument("--context-free", action="store_true",
+                        help="judge by each class's pooled model, whatever the time")
     parser.add_argument("--format", choices=("table", "json"), default="table")
     parser.set_defaults(func=run)
 
@@ -50,7 +55,8 @@ def run(args: argparse.Namespace) -> int:
         if not context.models:
             raise UsageError("no placement models in the store: run `tidykb learn` first")
         found = misplaced(store, below=args.threshold, patrol=args.patrol, min_confidence=args.min_confidence,
-                          by_region=not args.geometric, lookalikes=not args.geometric, context=context)
+                          by_region=not args.geometric, lookalikes=not args.geometric, context=context,
+                          at=args.at, contexts=not args.context_free)
     if args.format == "json":
         json.dump([m.as_dict() for m in found], sys.stdout, indent=1)
         sys.stdout.write("\n")

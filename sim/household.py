@@ -93,6 +93,11 @@ class Habits:
         raw["classes"] = {**raw["classes"], **copy.deepcopy(classes)}
         return Habits(raw)
 
+    def other_times(self, coco: str, t: datetime) -> set[str]:
+        """The regions the class is kept in at some other time but not at ``t``: a thing put there now is
+        where it belongs at another time of day or week (a context violation)."""
+        return self.support(coco) - set(self.regions_for(coco, t))
+
     def support(self, coco: str) -> set[str]:
         """Every region any rule of the class uses: a placement outside it is unusual at any time."""
         return {r for rule in self.rules[coco] for r in rule["regions"]}
@@ -292,6 +297,17 @@ class Household:
         self.placements[object_id] = new
         self.moves.append(Move(t, object_id, current.region_id if current else None, region_id, unusual, forced=True))
         return new
+
+    def try_force(self, object_id: str, region_id: str, t: datetime) -> Placement | None:
+        """`force`, or None with the object left where it was when the region has no room for it."""
+        current = self.placements.get(object_id)
+        try:
+            return self.force(object_id, region_id, t)
+        except RuntimeError:
+            if current is not None:
+                self.placements[object_id] = current
+                self._occupied[current.region_id].append(self._footprint(current))
+            return None
 
     def _footprint(self, p: Placement) -> tuple[str, float, float, float, float]:
         obj = self.home.object(p.object_id)

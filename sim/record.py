@@ -86,6 +86,7 @@ class _Recorder:
         self.truth_patrols: list[dict] = []
         self.detection_truth: dict[str, str | None] = {}
         self.unusual_log: dict[tuple, dict] = {}
+        self.mark_context = False  # truth marks context violations per patrol object (record_days)
 
     # -- one patrol -------------------------------------------------------------------------------------------
     def _door_states(self, log: DayLog, ts: TimedStop) -> None:
@@ -169,10 +170,14 @@ class _Recorder:
     def _patrol_truth(self, patrol_id: str, day: int, index: int, start_ns: int, end_ns: int, file: str,
                       stops: list[dict], n_det: int) -> dict:
         objects = {}
+        when = datetime.fromtimestamp(start_ns / 1e9, tz=timezone.utc)
         for o in self.home.objects:
             p: Placement = self.household.placements[o.id]
             objects[o.id] = {"class": o.coco, "region": p.region_id, "position": list(p.position), "yaw": p.yaw,
                              "unusual": p.unusual}
+            if self.mark_context:  # only then, so that default recordings keep their bytes
+                # Where it belongs at another time, not now (by the habits in force at the patrol's start).
+                objects[o.id]["context_violation"] = p.region_id in self.habits.other_times(o.coco, when)
             if p.unusual:
                 key = (o.id, p.region_id, p.position)
                 entry = self.unusual_log.setdefault(key, {
@@ -187,7 +192,8 @@ def record_days(out_dir: str | Path, days: int = 41, seed: int = 0, mode: str = 
                 start: datetime = DEFAULT_START, *, final_misplacements: Iterable[tuple[str, str]] = (),
                 patrols_per_day: int | None = None, habit_changes: Mapping[int, Habits | dict] | None = None,
                 jpeg_quality: int = 85, progress: Callable[[int, int], None] | None = None,
-                localization: str = "realistic") -> RecordingSummary:
+                localization: str = "realistic", misplacements: Iterable[tuple[str, str, datetime]] = (),
+                context_violations: float = 0.0) -> RecordingSummary:
     """Simulate ``days`` days from ``start`` (UTC midnight) and write them to ``out_dir``.
 
     Writes ``dayNN_YYYY-MM-DD.mcap`` per day and ``truth.json`` (true object positions per patrol, the
@@ -203,6 +209,13 @@ def record_days(out_dir: str | Path, days: int = 41, seed: int = 0, mode: str = 
     ``localization`` is ``realistic`` (the logged map->odom carries the SLAM-like error of ``patrol.yaml``)
     or ``ideal`` (the logged pose is the true pose, no odometry drift; everything else is drawn the same,
     so only the TF differs); the truth file says which (``load_truth`` reads a missing entry as realistic).
+    ``misplacements``: (object id, region id, time) put in place just before the first patrol at or after
+    that time. ``context_violations`` (0..1): before each patrol, with this probability, a resident leaves
+    one object of a class whose habits depend on the time in a region it is kept in at another time but not
+    now (`Habits.other_times`; drawn from a generator of its own). With either, every patrol object in the
+    truth says whether it is a ``context_violation`` (in a region of another time's habit, not of the
+    habit in force), and ``context_misplacements`` lists what was put where and when; without them the
+    truth file is as before.
     """
     if mode not in MODES:
         raise ValueError(f"mode must be one of {', '.join(MODES)}, not {mode!r}")
@@ -218,6 +231,14 @@ def record_days(out_dir: str | Path, days: int = 41, seed: int = 0, mode: str = 
     forced = list(final_misplacements)
     for obj, region in forced:
         rec.home.object(obj), rec.home.region(region)  # fail early on a typo
+    timed = sorted(((o, r, w.astimezone(timezone.utc)) for o, r, w in misplacements), key=lambda m: m[2])
+    for obj, region, _ in timed:
+        rec.home.object(obj), rec.home.region(region)
+    if not 0.0 <= context_violations <= 1.0:
+        raise ValueError(f"context_violations must be in [0, 1], not {context_violations}")
+    rec.mark_context = bool(timed) or context_violations > 0
+    violation_rng = np.random.default_rng([seed, 16])  # its own stream: the residents' draws are unchanged
+    context_forced: list[dict] = []
     summary = RecordingSummary(out, mode, seed, days)
     changes = {int(d): (h if isinstance(h, Habits) else Habits(h)) for d, h in (habit_changes or {}).items()}
     initial_habits = rec.habits
@@ -238,6 +259,15 @@ def record_days(out_dir: str | Path, days: int = 41, seed: int = 0, mode: str = 
                 if day == days - 1 and index == len(times) - 1:
                     for obj, region in forced:
                         rec.household.force(obj, region, t)
+                while timed and timed[0][2] <= t:
+                    obj, region, _ = timed.pop(0)
+                    rec.household.force(obj, region, t)
+                    context_forced.append({"patrol": f"{t:%Y-%m-%d}/{index + 1}", "object": obj, "region": region,
+                                           "timed": True})
+                if context_violations > 0 and violation_rng.random() < context_violations:
+                    made = _violate_context(rec, t, violation_rng)
+                    if made is not None:
+                        context_forced.append({"patrol": f"{t:%Y-%m-%d}/{index + 1}", **made, "timed": False})
                 rec.patrol(log, day, index, t, summary)
         summary.files.append(path)
         summary.per_day.append(summary.detections - before)
@@ -255,6 +285,7 @@ def record_days(out_dir: str | Path, days: int = 41, seed: int = 0, mode: str = 
         **({"habit_changes": [{"day": d, "habits": h.raw} for d, h in sorted(changes.items())]} if changes else {}),
         "unusual_placements": sorted(rec.unusual_log.values(), key=lambda e: (e["patrols"][0], e["object"])),
         "final_misplacements": [{"object": o, "region": r} for o, r in forced],
+        **({"context_misplacements": context_forced} if rec.mark_context else {}),
         "moves": [{"t": m.time.strftime("%Y-%m-%dT%H:%M:%SZ"), "object": m.object_id, "from": m.from_region,
                    "to": m.to_region, "unusual": m.unusual, "forced": m.forced} for m in rec.household.moves],
         "patrols": rec.truth_patrols,
@@ -265,6 +296,19 @@ def record_days(out_dir: str | Path, days: int = 41, seed: int = 0, mode: str = 
     tmp.write_text(json.dumps(truth, indent=1, sort_keys=False))
     tmp.replace(summary.truth)
     return summary
+
+
+def _violate_context(rec: "_Recorder", t: datetime, rng: np.random.Generator) -> dict | None:
+    """Put one object of a time-dependent class where it belongs at another time (a random one, in a random
+    region of `Habits.other_times`, with room for it); None when no object can be."""
+    options = [(o.id, r) for o in rec.home.objects
+               for r in sorted(rec.habits.other_times(o.coco, t))
+               if rec.household.placements[o.id].region_id != r]
+    for i in rng.permutation(len(options)):
+        obj, region = options[int(i)]
+        if rec.household.try_force(obj, region, t) is not None:  # else no room there now
+            return {"object": obj, "region": region}
+    return None
 
 
 def load_truth(path: str | Path) -> dict:

@@ -24,8 +24,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                      help="fast: ray-cast visibility, 3D detections; render: RGB-D images, 2D detections")
     rec.add_argument("--start", default="2026-01-05", help="first day, YYYY-MM-DD (UTC; default 2026-01-05, a Monday)")
     rec.add_argument("--patrols-per-day", type=int, default=None, help="limit the daily patrols (default: all)")
-    rec.add_argument("--misplace", action="append", default=[], metavar="OBJECT=REGION",
-                     help="before the last patrol put OBJECT in REGION (e.g. bottle_1=coffee_table_top); repeatable")
+    rec.add_argument("--misplace", action="append", default=[], metavar="OBJECT=REGION[@TIME]",
+                     help="before the last patrol (or the first patrol at or after TIME, ISO, UTC) put OBJECT in "
+                          "REGION (e.g. bottle_1=coffee_table_top, laptop_1=sofa_seat@2026-01-13T10:00); repeatable")
+    rec.add_argument("--context-violations", type=float, default=0.0, metavar="RATE",
+                     help="before each patrol, with this probability, leave an object where it belongs at "
+                          "another time of day or week; truth.json marks context violations (default 0)")
     rec.add_argument("--localization", choices=("realistic", "ideal"), default="realistic",
                      help="realistic: the logged pose (map->odom TF) carries SLAM-like error and odometry drifts, "
                           "true poses in truth.json; ideal: the logged pose is the true pose (default realistic)")
@@ -56,20 +60,37 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def parse_misplacements(items: list[str]) -> list[tuple[str, str]]:
-    """``--misplace OBJECT=REGION`` values as (object id, region id) pairs, each checked against the home."""
+    """``--misplace OBJECT=REGION`` values (no ``@TIME``) as (object id, region id) pairs, each checked
+    against the home."""
+    timed = parse_timed_misplacements(items)
+    if any(t is not None for _, _, t in timed):
+        raise UsageError("--misplace OBJECT=REGION@TIME: a time is for `tidykb sim record`; here, OBJECT=REGION")
+    return [(o, r) for o, r, _ in timed]
+
+
+def parse_timed_misplacements(items: list[str]) -> list[tuple[str, str, datetime | None]]:
+    """``--misplace OBJECT=REGION[@TIME]`` values as (object id, region id, time or None)."""
     from sim.world import load_home
 
     home = load_home()
     out = []
     for item in items:
+        item, at, when = item.partition("@")
         obj, sep, region = item.partition("=")
-        if not sep or not obj or not region:
-            raise UsageError(f"--misplace {item!r}: expected OBJECT=REGION")
+        if not sep or not obj or not region or (at and not when):
+            raise UsageError(f"--misplace {item!r}: expected OBJECT=REGION or OBJECT=REGION@TIME")
+        t = None
+        if when:
+            try:
+                t = datetime.fromisoformat(when.replace("Z", "+00:00"))
+            except ValueError:
+                raise UsageError(f"--misplace {item}@{when}: {when!r} is not an ISO date/time") from None
+            t = t.replace(tzinfo=timezone.utc) if t.tzinfo is None else t
         try:
             home.object(obj), home.region(region)
         except KeyError as err:
             raise UsageError(f"--misplace: {err.args[0]}") from None
-        out.append((obj, region))
+        out.append((obj, region, t))
     return out
 
 
@@ -82,7 +103,10 @@ def run_record(args: argparse.Namespace) -> int:
         raise UsageError(f"--start {args.start!r}: expected YYYY-MM-DD") from None
     if args.days < 1:
         raise UsageError("--days must be at least 1")
-    misplace = parse_misplacements(args.misplace)
+    timed = parse_timed_misplacements(args.misplace)
+    misplace = [(o, r) for o, r, t in timed if t is None]
+    if not 0.0 <= args.context_violations <= 1.0:
+        raise UsageError(f"--context-violations must be in [0, 1], not {args.context_violations}")
     bar = None
     if not args.quiet:
         from tqdm import tqdm
@@ -92,6 +116,8 @@ def run_record(args: argparse.Namespace) -> int:
         summary = record_days(args.output, days=args.days, seed=args.seed, mode=args.mode, start=start,
                               final_misplacements=misplace, patrols_per_day=args.patrols_per_day,
                               localization=args.localization,
+                              misplacements=[(o, r, t) for o, r, t in timed if t is not None],
+                              context_violations=args.context_violations,
                               progress=(lambda done, total: bar.update(1)) if bar else None)
     finally:
         if bar:

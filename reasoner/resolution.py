@@ -35,7 +35,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from datetime import datetime
 
 from pyoxigraph import NamedNode
 
@@ -255,12 +256,14 @@ class _Place:
 def resolve(store: Store, cls: str | NamedNode, *, k: int = DEFAULT_K, alpha: float = DEFAULT_ALPHA,
             max_candidates: int | None = None, borrow: bool = True,
             placement: NamedNode = graphs.PLACEMENT, commonsense: NamedNode = graphs.COMMONSENSE,
-            semantic_map: NamedNode = graphs.SEMANTIC_MAP) -> Resolution:
+            semantic_map: NamedNode = graphs.SEMANTIC_MAP, at: datetime | None = None) -> Resolution:
     """The posterior over places for objects of ``cls`` (an IRI, ``tidy:Bottle``, ``Bottle`` or ``bottle``).
 
     ``alpha``: the commonsense prior's worth in samples (0: local evidence only); ``k``: cost scale;
     ``max_candidates``: keep only the most probable (their probabilities are not renormalised: they stay
     shares of the whole posterior); ``borrow=False`` turns off borrowing from ontology relatives.
+    ``at``: the class's own evidence is that of its placement context in force at this time
+    (`placement.places.context_in_force`), where its memory depends on the time.
     """
     if k <= 0:
         raise UsageError(f"k must be > 0, not {k}")
@@ -268,6 +271,9 @@ def resolve(store: Store, cls: str | NamedNode, *, k: int = DEFAULT_K, alpha: fl
         raise UsageError(f"alpha must be a number >= 0, not {alpha}")
     cls_iri = class_iri(cls, store)
     clusters = latest_clusters(store, placement=placement, semantic_map=semantic_map)
+    context_lines: list[str] = []
+    if at is not None:
+        clusters[cls_iri], context_lines = _in_context(store, cls_iri, clusters.get(cls_iri, []), at)
     own = [c for c in clusters.get(cls_iri, []) if c.support > 0]
     places: dict[str, _Place] = {}
     for c in own:
@@ -352,7 +358,10 @@ def resolve(store: Store, cls: str | NamedNode, *, k: int = DEFAULT_K, alpha: fl
     facts = tuple(dict.fromkeys(f for s in prior for f in s.facts))
     resolution = Resolution(cls_iri, candidates, rule, (), alpha, k, evidence, borrowed_total,
                             tuple(local_name(r.cls) for r in lenders), model, facts)
-    return _with_explanation(resolution, own, lenders, prior, rule_hits)
+    explained = _with_explanation(resolution, own, lenders, prior, rule_hits)
+    if context_lines:  # which time context's model decided, and why
+        explained = replace(explained, explanation=(*explained.explanation, *context_lines))
+    return explained
 
 
 def _candidate(p: _Place, total: float, k: int, spot: str | None) -> Candidate:
@@ -367,6 +376,22 @@ def cost(probability: float, k: int = DEFAULT_K) -> int:
     if probability <= 0:
         raise ValueError("a place of probability 0 has no cost")
     return math.floor(k / probability)
+
+
+def _in_context(store: Store, cls: str, own: list[_Cluster], at: datetime) -> tuple[list[_Cluster], list[str]]:
+    """The class's clusters reweighted by its context model in force at ``at`` (the same places), and why."""
+    from reasoner.placement.places import context_in_force
+
+    model, why = context_in_force(store, cls, at)
+    if model is None:
+        return own, why
+    by_suffix = {c.iri.rsplit("/", 1)[-1]: c for c in own}
+    out = []
+    for p in model.places:
+        c = by_suffix.get(p.cluster.rsplit("/", 1)[-1])
+        if c is not None:
+            out.append(replace(c, iri=p.cluster, model=model.context or c.model, support=p.weight * model.sample_count))
+    return out, why
 
 
 def _covering_rules(store: Store, cls: str, placement: NamedNode) -> list:

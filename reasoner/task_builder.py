@@ -29,6 +29,7 @@ import math
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from datetime import datetime
 
 from kb.errors import InputError
 from kb.store import Store
@@ -133,9 +134,11 @@ def _nearest_region(rows: Sequence[Mapping], node: str | None, position: Sequenc
 
 def build_task(store: Store, *, objects: Sequence[str] | None = None, truth: Mapping | None = None,
                k: int = DEFAULT_K, max_candidates: int = 4, name: str = "tidy",
-               misplaced_below: float | None = None) -> BuiltTask:
+               misplaced_below: float | None = None, at: datetime | None = None) -> BuiltTask:
     """The tidy task for the latest patrol's misplaced objects (only those named in ``objects``, when
-    given: sim ids or ``<class>_<n>`` names). Needs placement models in the KB (``learn_placements``)."""
+    given: sim ids or ``<class>_<n>`` names). Needs placement models in the KB (``learn_placements``).
+    ``at``: the time the tidy-up is done (default the patrol's own time): the objects are judged and their
+    goals chosen by the placement context in force then (`placement.context`)."""
     from kb.queries import select
     from reasoner.containment import locate, spot_facts
     from reasoner.placement.misplaced import MISPLACED_BELOW, misplaced
@@ -145,7 +148,12 @@ def build_task(store: Store, *, objects: Sequence[str] | None = None, truth: Map
     from reasoner.resolution import resolve
     from reasoner.semantic.goal_poses import assert_plan, class_geometry, patrol_objects, region_surfaces, reserve
 
-    found = misplaced(store, below=MISPLACED_BELOW if misplaced_below is None else misplaced_below)
+    if at is None:  # the latest patrol's time: what it saw is judged, and tidied, by the habit of that time
+        from reasoner.placement.patrols import patrols as _patrols
+
+        starts = [p.start for p in _patrols(store) if p.start]
+        at = datetime.fromisoformat(starts[-1].replace("Z", "+00:00")) if starts else None
+    found = misplaced(store, below=MISPLACED_BELOW if misplaced_below is None else misplaced_below, at=at)
     if not found and not list(select(store, "placement_mixtures")):
         raise InputError("no placement models in the KB: learn placements first")
     names = name_items(found, truth)
@@ -168,7 +176,7 @@ def build_task(store: Store, *, objects: Sequence[str] | None = None, truth: Map
     built = BuiltTask(task=None)  # type: ignore[arg-type]
     where = locate(store, [m.position for _, m in chosen]) if chosen else []
     surfaces, up = region_surfaces(store)
-    clusters = {p.cluster: p for model in stored_places(store).values() for p in model.places}
+    clusters = {p.cluster: p for model in stored_places(store, at=at).values() for p in model.places}
     requests: list[ItemRequest] = []
     here: dict[str, str] = {}
     assert_capabilities(store)  # the robot's verdicts for the ontology's classes as they are now
@@ -185,7 +193,7 @@ def build_task(store: Store, *, objects: Sequence[str] | None = None, truth: Map
         if region is None or region not in region_facts:
             built.skipped.append(f"{item_name} ({local(m.cls)}) is on no region of the map")
             continue
-        places = _place_requests(resolve(store, m.cls, k=k), region, surfaces, up, clusters, region_facts,
+        places = _place_requests(resolve(store, m.cls, k=k, at=at), region, surfaces, up, clusters, region_facts,
                                  max_candidates)
         here[item_name] = region
         requests.append(ItemRequest(item_name, m.cls, m.position, m.detections, places))

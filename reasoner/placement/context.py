@@ -66,15 +66,14 @@ class Context:
         return "-".join(x for x in (self.day_part, self.day_kind) if x) or "any"
 
     def label(self) -> str:
-        part = {"Night": "night", "Morning": "morning", "Midday": "midday", "Afternoon": "afternoon",
-                "Evening": "evening"}.get(self.day_part or "", "")
-        kind = {"Weekday": "weekdays", "Weekend": "weekends"}.get(self.day_kind or "",
-                                                                 (self.day_kind or "") + "s" if self.day_kind else "")
+        """In words: "weekday mornings (06:00-11:00 UTC)", "evening (19:00-24:00 UTC, every day)", "weekends"."""
+        kind = {"Weekday": "weekday", "Weekend": "weekend"}.get(self.day_kind or "", self.day_kind or "")
+        part = (self.day_part or "").lower()
         if part and kind:
-            return f"{kind}, {part} ({hours(self.day_part)})"  # type: ignore[arg-type]
+            return f"{kind} {part}s ({hours(self.day_part)})"  # type: ignore[arg-type]
         if part:
-            return f"every day, {part} ({hours(self.day_part)})"  # type: ignore[arg-type]
-        return kind or "any time"
+            return f"{part} ({hours(self.day_part)}, every day)"  # type: ignore[arg-type]
+        return f"{kind}s" if kind else "any time"
 
 
 def context_from_key(key: str) -> Context:

@@ -36,6 +36,11 @@ MIN_CONFIDENCE = 0.55
 MIN_REGION_DAYS = 3
 #: In a time context, a place holding less than this share of the context's placements is not usual.
 MIN_CONTEXT_SHARE = 0.05
+#: An object at one of its class's places is out of context when the place's share now is below this
+#: fraction of its share at the class's peak time for it (the breakfast table at 21:00).
+OUT_OF_CONTEXT_RATIO = 0.35
+#: Mahalanobis distance within which an object is at a place (out-of-context test).
+AT_PLACE = 3.0
 
 
 @dataclass(frozen=True)
@@ -49,11 +54,13 @@ class Misplaced:
     obj: str | None = None  # the instance, when memory knows it
     region: str | None = None  # the semantic-map node it is in (a region or furniture), if any
     region_label: str | None = None
+    context: str | None = None  # the time context it was judged in ("Morning-Weekday"), None: pooled
+    out_of_context: float | None = None  # at a place of its class: share there now / at its peak time
 
     def as_dict(self) -> dict[str, object]:
         return {"class": self.cls, "position": list(self.position), "probability": self.probability,
                 "region": self.region, "region_label": self.region_label, "object": self.obj,
-                "detections": list(self.detections)}
+                "detections": list(self.detections), "context": self.context, "out_of_context": self.out_of_context}
 
 
 @dataclass(frozen=True)
@@ -125,6 +132,31 @@ class MisplacedContext:
     #: loaded context reads the stored context models instead (`at`).
     choices: dict | None = None
 
+    def peaks(self, cls: str) -> np.ndarray | None:
+        """Per place of ``cls`` (in the order of its model in force at any time), its largest share over
+        the class's contexts; None for a class without contexts."""
+        if not hasattr(self, "_peaks"):
+            self._peaks: dict[str, np.ndarray] = {}
+            if self.choices is None:
+                from kb.queries import select as _select
+
+                latest = {c: m.model for c, m in stored_places(self.store).items()}
+                share: dict[str, dict[str, float]] = {}
+                for r in _select(self.store, "placement_context_weights").python_rows():
+                    c = str(r["class"])
+                    if latest.get(c) != str(r["pooled"]):
+                        continue
+                    k = str(r["cluster"]).rsplit("/", 1)[-1]
+                    share.setdefault(c, {})[k] = max(share.get(c, {}).get(k, 0.0), float(r["weight"]))  # type: ignore[arg-type]
+                self._peak_by_cluster = share
+            else:
+                for c, (choice, _, _) in self.choices.items():
+                    if choice.weights:
+                        self._peaks[c] = np.max(np.stack(list(choice.weights.values())), axis=0)
+        if self.choices is None:
+            return None
+        return self._peaks.get(cls)
+
     def at(self, t: datetime | None) -> tuple[dict, dict[str, set[str]], dict[str, str]]:
         """The models, usual regions and context keys (class -> "Morning-Weekday", for the classes that
         have one) in force at time ``t``: the pooled ones where a class has no context then."""
@@ -145,6 +177,10 @@ class MisplacedContext:
                     models[c] = _probability(m.places)
                     usual[c] = {p.region for p in m.places if p.region and p.probability >= MIN_CONTEXT_SHARE}
                     keys[c] = m.context.rsplit("/context-", 1)[-1]
+                    self.peaks(c)
+                    peak = self._peak_by_cluster.get(c, {})
+                    self._peaks_at = getattr(self, "_peaks_at", {})
+                    self._peaks_at[(key, c)] = np.array([peak.get(p.cluster.rsplit("/", 1)[-1], 0.0) for p in m.places])
             else:
                 from reasoner.placement import PlacementProbability
                 from reasoner.placement.context import context_at
@@ -160,8 +196,24 @@ class MisplacedContext:
                     models[c] = PlacementProbability(w, mix.means[keep], mix.covariances[keep])
                     usual[c] = {r for r, share in zip(regions, w) if r and share >= MIN_CONTEXT_SHARE}
                     keys[c] = ctx.key
+                    self._peaks_at = getattr(self, "_peaks_at", {})
+                    self._peaks_at[(key, c)] = self.peaks(c)
             self._at[key] = (models, usual, keys)
+        self._key_now = key
         return self._at[key]
+
+    def out_of_context(self, cls: str, model, position: np.ndarray) -> float | None:
+        """For a class judged in context (`at` called last): when ``position`` is at one of its places
+        (within ``AT_PLACE`` standard deviations), the place's share now over its peak share at the
+        class's other times; else None."""
+        peak = getattr(self, "_peaks_at", {}).get((getattr(self, "_key_now", None), cls))
+        if peak is None or not len(peak):
+            return None
+        d = _mahalanobis(model, position)
+        j = int(np.argmin(d))
+        if d[j] > AT_PLACE or peak[j] <= 0:
+            return None
+        return float(model.weights[j] / peak[j])
 
     @classmethod
     def load(cls, store: Store, tolerance: float = 0.05) -> "MisplacedContext":
@@ -326,26 +378,38 @@ def misplaced(store: Store, *, below: float = MISPLACED_BELOW, patrol: str | Non
             continue
         pos = np.mean([s.position for s in g], axis=0)
         p = float(models[g[0].cls].probability(pos.reshape(1, 3))[0])
-        if p < below:
-            found.append((g, pos, p))
-    where = ctx.locator.regions([pos for _, pos, _ in found]) if found else []
+        ratio = None
+        if p >= below and g[0].cls in keys:
+            ratio = ctx.out_of_context(g[0].cls, models[g[0].cls], pos)
+        if p < below or (ratio is not None and ratio < OUT_OF_CONTEXT_RATIO):
+            found.append((g, pos, p, ratio))
+    where = ctx.locator.regions([pos for _, pos, _, _ in found]) if found else []
     out = []
-    for (g, pos, p), (region, label) in zip(found, where):
+    for (g, pos, p, ratio), (region, label) in zip(found, where):
         cls = g[0].cls
         rests = ctx.locator.resting_region(region, pos)
-        if by_region and rests is not None and (rests in usual.get(cls, ())
-                                                or ctx.region_days(cls, keys.get(cls)).get(rests, 0) >= min_days):
+        if ratio is not None and ratio < OUT_OF_CONTEXT_RATIO:
+            pass  # at a place of its class that belongs to another time: the region rules do not excuse it
+        elif by_region and rests is not None and (rests in usual.get(cls, ())
+                                                  or ctx.region_days(cls, keys.get(cls)).get(rests, 0) >= min_days):
             continue
         if lookalikes and len(g) == 1 and any(other in models and models[other].probability(pos.reshape(1, 3))[0] >= below
                               for other in ctx.lookalikes(cls)):
             continue  # usual for a class the detector takes this one for: most likely that object
         out.append(Misplaced(cls, (float(pos[0]), float(pos[1]), float(pos[2])), p,
-                             tuple(s.detection for s in g), g[0].obj, region, label))
+                             tuple(s.detection for s in g), g[0].obj, region, label, keys.get(cls), ratio))
     return sorted(out, key=lambda m: (m.probability, m.cls))
 
 
 __all__ = ["misplaced", "Misplaced", "MisplacedContext", "patrol_sightings", "MISPLACED_BELOW", "MIN_CONFIDENCE",
            "MIN_REGION_DAYS", "MIN_CONTEXT_SHARE", "MIN_LOOKALIKE", "SAME_OBJECT", "SAME_SPOT"]
+
+
+def _mahalanobis(model, position: np.ndarray) -> np.ndarray:
+    """Distance of ``position`` to each component of a `PlacementProbability`, in standard deviations."""
+    d = np.asarray(position, dtype=float).reshape(1, 3) - np.asarray(model.means)
+    inv = np.linalg.inv(np.asarray(model.covariances))
+    return np.sqrt(np.einsum("ki,kij,kj->k", d, inv, d))
 
 
 def _probability(places) -> "PlacementProbability":  # noqa: F821

@@ -177,4 +177,30 @@ def stored_schemes(store: Store, cls: str | None = None) -> dict[str, ContextSch
             for c, rs in rows.items()}
 
 
-__all__ = ["stored_models", "stored_places", "stored_schemes", "ContextScheme", "StoredModel", "Place"]
+def context_in_force(store: Store, cls: str, at: datetime) -> tuple[StoredModel | None, list[str]]:
+    """The context model of ``cls`` in force at ``at`` (None: its pooled model holds then) and why, in
+    words: which context's model decides, the scheme its memory follows and the held-out evidence."""
+    from reasoner.placement.context import Context
+
+    scheme = stored_schemes(store, cls).get(cls)
+    model = stored_places(store, cls, at=at).get(cls)
+    when = at.isoformat()
+    if scheme is None:
+        return None, [f"time context at {when}: none learned (placement learned without contexts); the pooled model decides"]
+    if scheme.scheme == "pooled":
+        return None, [f"time context at {when}: the pooled model decides: this class's memory does not depend on "
+                      f"the time (no scheme of day parts or day kinds beat the pooled model in "
+                      f"enough held-out weeks by enough)"]
+    if model is None or model.context is None:
+        return None, [f"time context at {when}: memory holds no detection in this context of scheme "
+                      f"{scheme.scheme}; the pooled model decides"]
+    ctx = Context(model.day_part and model.day_part.rsplit("#", 1)[-1],
+                  model.day_kind and model.day_kind.rsplit("#", 1)[-1])
+    return model, [f"time context at {when}: the {ctx.label()} model decides ({model.context}, "
+                   f"{model.sample_count} detections): this class follows scheme {scheme.scheme}, chosen from "
+                   f"held-out weeks ({scheme.folds_won} won against the pooled model, "
+                   f"{scheme.gain or 0:+.2f} nats/day)"]
+
+
+__all__ = ["stored_models", "stored_places", "stored_schemes", "context_in_force", "ContextScheme", "StoredModel",
+           "Place"]

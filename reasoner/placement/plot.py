@@ -142,8 +142,8 @@ def draw(ax, plan: FloorPlan, model, *, title: str | None = None, resolution: fl
     return image
 
 
-def plot_class(store: Store, cls: str, path: str | Path, *, dpi: int = 150) -> Path:
-    """One class's placement map as a PNG."""
+def plot_class(store: Store, cls: str, path: str | Path, *, dpi: int = 150, at=None) -> Path:
+    """One class's placement map as a PNG; at time ``at`` (a datetime), its context model in force then."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -151,12 +151,22 @@ def plot_class(store: Store, cls: str, path: str | Path, *, dpi: int = 150) -> P
 
     from reasoner.placement.places import stored_places
 
-    model = stored_places(store, cls).get(cls)
+    model = stored_places(store, cls, at=at).get(cls)
     if model is None:
         raise LookupError(cls)
     plan = FloorPlan(store)
     fig, ax = plt.subplots(figsize=(9.0, 6.6))
-    draw(ax, plan, model)
+    title = None
+    if at is not None:
+        from reasoner.placement.context import Context
+        from reasoner.resolution import local_name
+
+        ctx = Context(model.day_part and model.day_part.rsplit("#", 1)[-1],
+                      model.day_kind and model.day_kind.rsplit("#", 1)[-1])
+        title = (f"{local_name(cls)} at {at:%a %Y-%m-%d %H:%M} UTC: "
+                 + (f"the {ctx.label()} model" if model.context else "the pooled model")
+                 + f" ({len(model.places)} places, {model.sample_count} detections)")
+    draw(ax, plan, model, title=title)
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=dpi)

@@ -11,6 +11,7 @@ from kb.errors import UsageError
 from kb.store import open_store
 from reasoner import home_rules, resolution
 from tidykb.cli._common import note, store_from
+from tidykb.cli.learn import parse_time
 from tidykb.cli.class_arg import class_arg
 from tidykb.cli.query import shorten
 
@@ -36,6 +37,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--max", type=int, default=None, dest="max_candidates", metavar="N",
                         help="list at most N candidates (default all)")
     parser.add_argument("--no-borrow", action="store_true", help="do not borrow evidence from related classes")
+    parser.add_argument("--at", type=parse_time, metavar="T",
+                        help="the class's placement at T (ISO date/time, UTC without a zone): says which time "
+                             "context's model decided and why")
     parser.set_defaults(func=run)
 
 
@@ -57,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
         if home_rules.ensure_rules(store):  # the rules that place classes this home never placed
             note(args, "tidykb: induced this home's placement rules from its placement models")
         result = resolution.resolve(store, cls, k=args.k, alpha=args.alpha,
-                                    max_candidates=args.max_candidates, borrow=not args.no_borrow)
+                                    max_candidates=args.max_candidates, borrow=not args.no_borrow, at=args.at)
     if args.format == "json":
         json.dump(result.as_dict(), sys.stdout, indent=1)
         sys.stdout.write("\n")

@@ -9,6 +9,7 @@ from pathlib import Path
 from kb import bootstrap, derived
 from kb.errors import EXIT_FAILURE, EXIT_OK, UsageError
 from tidykb.cli._common import open_output, store_from
+from tidykb.cli.learn import parse_time
 
 HELP = "draw the KB's knowledge as pictures (placement maps)"
 
@@ -26,6 +27,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     placement.add_argument("-o", "--output", required=True, metavar="FILE.png|DIR|-",
                            help="where to write (- : one class's PNG on stdout)")
     placement.add_argument("--dpi", type=int, default=150)
+    placement.add_argument("--at", type=parse_time, metavar="T",
+                           help="the placement in force at T (ISO date/time, UTC without a zone): a class's "
+                                "context model then, where its placement depends on the time")
     placement.set_defaults(func=run_placement)
 
 
@@ -52,7 +56,7 @@ def run_placement(args: argparse.Namespace) -> int:
                 raise UsageError(f"{args.output}: directory {out.parent} does not exist")
             cls = class_arg(args, args.cls, store)
             try:
-                plot.plot_class(store, cls, out, dpi=args.dpi)
+                plot.plot_class(store, cls, out, dpi=args.dpi, at=args.at)
             except LookupError:
                 _no_model(local_name(cls))
                 return EXIT_FAILURE
@@ -70,7 +74,7 @@ def run_placement(args: argparse.Namespace) -> int:
             return EXIT_OK
         out.mkdir(parents=True, exist_ok=True)
         for cls in sorted(models, key=local_name):
-            print(plot.plot_class(store, cls, out / f"placement_{local_name(cls)}.png", dpi=args.dpi))
+            print(plot.plot_class(store, cls, out / f"placement_{local_name(cls)}.png", dpi=args.dpi, at=args.at))
     return EXIT_OK
 
 
@@ -86,7 +90,7 @@ def _plot_to_stdout(store, cls: str, args: argparse.Namespace) -> int:
 
     with tempfile.TemporaryDirectory(prefix="tidykb-plot-") as tmp:
         try:
-            png = plot.plot_class(store, cls, Path(tmp) / "placement.png", dpi=args.dpi)
+            png = plot.plot_class(store, cls, Path(tmp) / "placement.png", dpi=args.dpi, at=args.at)
         except LookupError:
             _no_model(local_name(cls))
             return EXIT_FAILURE

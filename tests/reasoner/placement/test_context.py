@@ -178,3 +178,24 @@ def test_choice_without_enough_weeks_is_pooled():
     s = _samples(made, "Cup")
     fitted = fit_places({"c": s})["c"]
     assert choose_context(fitted.mixture, fitted.keep, s.points, s.seconds).scheme == "pooled"
+
+
+def test_explanations_say_which_context_decided(learned):
+    from reasoner.placement.places import context_in_force
+    from reasoner.resolution import resolve
+
+    store, _, _ = learned
+    cup, banana = str(tidy.Cup.value), str(tidy.Banana.value)
+    morning = datetime(2026, 2, 17, 8, tzinfo=timezone.utc)
+    model, why = context_in_force(store, cup, morning)
+    assert model is not None and "morning" in why[0] and "held-out weeks" in why[0]
+    model, why = context_in_force(store, banana, morning)
+    assert model is None and "does not depend on the time" in why[0]
+    # The resolver's own evidence follows the context: the table at breakfast, the cupboard at night.
+    at_breakfast = resolve(store, cup, alpha=0, at=morning)
+    at_night = resolve(store, cup, alpha=0, at=datetime(2026, 2, 17, 21, tzinfo=timezone.utc))
+    assert any("morning" in line for line in at_breakfast.explanation)
+    means = {p.cluster: p.mean for t in (morning, datetime(2026, 2, 17, 21, tzinfo=timezone.utc))
+             for p in stored_places(store, cup, at=t)[cup].places}
+    assert np.allclose(means[at_breakfast.candidates[0].place_iri][:2], TABLE[:2], atol=0.05)
+    assert np.allclose(means[at_night.candidates[0].place_iri][:2], CUPBOARD[:2], atol=0.05)

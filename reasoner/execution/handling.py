@@ -29,6 +29,8 @@ INSERT_ABOVE = 0.03
 #: behind it leaves less room (the coffee table behind the desk's work pose).
 STANDOFF = 0.3
 STANDOFF_LEAST = 0.12
+#: A wrist this far (m) below the lowest shoulder, in a cabinet level, is reached with the elbow low.
+LOW_SHELF = 0.25
 #: How near (m) its target the hand must get an item to let go of it: farther than a grasp may be
 #: (an arm stretched into a shelf stops a few centimetres short); the place's checks then say
 #: whether it stands where it should.
@@ -161,12 +163,16 @@ class Hand:
             held = kinematics.base_point(standoff, u, v, z)
             roll = kinematics.roll_for(kinematics.heading_to(standoff, held), closing,
                                        near=float(env.data.ctrl[actuation.actuator(env, robot_model.ARM_JOINTS[-1])]))
+        # Into a cabinet level far below the lowest shoulder, the elbow goes low: the upper arm steep
+        # outside, the forearm level under the shelf board above.
+        low = region.relation == "inside" and kinematics.SHOULDER[1] + robot_model.TORSO_RANGE[0] - wrist > LOW_SHELF
+        elbow = "low" if low else None
         if not (grasping.lift_off(env) and arm.reach(env, kinematics.base_point(standoff, u, v, z), 0.8,
-                                                     torso=torso, roll=roll) < 0.05):
+                                                     torso=torso, roll=roll, elbow=elbow) < 0.05):
             return False
         base.drive_segment(env, work)
         final = None if roll is None else kinematics.roll_for(kinematics.heading_to(work, target), closing, near=roll)
-        if arm.reach(env, target, 0.6, roll=final) >= PLACE_TOLERANCE:
+        if arm.reach(env, target, 0.6, roll=final, elbow=elbow) >= PLACE_TOLERANCE:
             base.drive_segment(env, standoff)
             return False
         env.release()

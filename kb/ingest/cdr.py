@@ -344,6 +344,7 @@ def detections_from_ros(msg: Any, three_d: bool) -> tuple:
 
 CONVERT: dict[str, Callable[[Any], Any]] = {
     "tf2_msgs/msg/TFMessage": tf_from_ros,
+    "tf/msg/tfMessage": tf_from_ros,
     "vision_msgs/msg/Detection3DArray": lambda m: detections_from_ros(m, True),
     "vision_msgs/msg/Detection2DArray": lambda m: detections_from_ros(m, False),
     "std_msgs/msg/String": lambda m: m.data,

@@ -44,6 +44,7 @@ from kb.ingest import cdr
 from kb.ingest import depth as depthmod
 from kb.ingest.events import Action, Episode, LogIdentity, Placed, log_triples
 from kb.ingest.labels import LabelMap
+from kb.ingest.bags import BagReader, is_bag
 from kb.ingest.reader import LogError, LogReader, ReadReport
 from kb.ingest.tf_buffer import NS, TFBuffer, TransformError, yaw_of
 from kb.errors import InputError, UsageError
@@ -57,6 +58,7 @@ NO_CAMERA_INFO = "no camera info for its frame"
 UNKNOWN_LABEL = "unknown label"
 NO_HYPOTHESIS = "no class hypothesis"
 BAD_VALUE = "non-finite position or score"
+NO_TF_FRAME = "no TF for its frame"  # a frame (its own, the base or map frame) TF never provides
 UNREADABLE = "in a message that does not decode"
 
 
@@ -90,6 +92,8 @@ class IngestReport:
     dropped: Counter = field(default_factory=Counter)
     unknown_labels: Counter = field(default_factory=Counter)
     unknown_topics: Counter = field(default_factory=Counter)
+    missing_frames: set = field(default_factory=set)  # frames needed to place detections that TF lacks
+    tf_frames: set = field(default_factory=set)       # the frames TF has (set when some are missing)
     episodes: int = 0
     actions: int = 0
     triples: int = 0
@@ -108,6 +112,8 @@ class IngestReport:
                 + f" ({self.messages} messages, {self.triples} triples; dropped: {drops})")
         if self.unknown_labels:
             line += "; unknown labels: " + ", ".join(f"{k} x{n}" for k, n in self.unknown_labels.most_common())
+        if self.missing_frames:
+            line += "; " + missing_frames_text(self)
         if self.unknown_topics:
             line += "; skipped topics: " + ", ".join(f"{k} x{n}" for k, n in sorted(self.unknown_topics.items()))
         return line
@@ -125,9 +131,30 @@ class LogGraph:
         return [q.triple for q in parse(self.ntriples, format=RdfFormat.N_TRIPLES)]
 
 
+def open_log(path: str | os.PathLike[str], *, recover: bool = False) -> LogReader | BagReader:
+    """The reader of a log: a single ``.mcap`` file through :class:`LogReader` (fast, checks and salvages
+    damaged files), a rosbag2 folder, ``.db3`` or ROS 1 ``.bag`` through :class:`BagReader` (``rosbags``)."""
+    if is_bag(path):
+        return BagReader(path, recover=recover)
+    if os.path.isdir(path):
+        raise LogError(str(path), f"a folder without {'metadata.yaml'}: not a rosbag2 bag")
+    return LogReader(path, recover=recover)
+
+
+def missing_frames_text(report: "IngestReport") -> str:
+    return (f"frame{'s' if len(report.missing_frames) > 1 else ''} "
+            + ", ".join(repr(f) for f in sorted(report.missing_frames))
+            + " never in its TF (its frames: " + (", ".join(sorted(report.tf_frames)) or "none, no TF at all") + ")")
+
+
+def _roots(tf: TFBuffer) -> set[str]:
+    return {f for f in tf.frames if f not in tf._edges}
+
+
 def log_identity(path: str | os.PathLike[str], start_ns: int | None) -> LogIdentity:
     """The log's identity: its file name and its start time as the file records it
-    (``LogReader.identity_time``: the summary's statistics, else the first chunk's head). A damaged copy
+    (``LogReader.identity_time``: the summary's statistics, else the first chunk's head; a bag's metadata).
+    A rosbag2 bag is named by its folder, whatever files it is split into. A damaged copy
     of a log, salvaged with --recover, is the same log (its graph is replaced by a later full ingest);
     a different recording under the same name is not."""
     name = Path(path).name
@@ -141,6 +168,7 @@ TF, TF_STATIC, CAMERA_INFO, DEPTH, DET2D, DET3D, EPISODE, ACTION, IGNORED = (
     "tf", "tf_static", "camera_info", "image", "det2d", "det3d", "episode", "action", "ignored")
 _BY_TYPE = {
     "tf2_msgs/msg/TFMessage": TF,
+    "tf/msg/tfMessage": TF,  # ROS 1 bags of the tf (not tf2) era
     "sensor_msgs/msg/CameraInfo": CAMERA_INFO,
     "sensor_msgs/msg/Image": DEPTH,
     "vision_msgs/msg/Detection2DArray": DET2D,
@@ -224,7 +252,8 @@ def build_log_graph(path: str | os.PathLike[str], labels: LabelMap,
     started = time.perf_counter()
     path = str(path)
     report = IngestReport(path=path)
-    reader = LogReader(path, recover=options.recover)
+    reader = open_log(path, recover=options.recover)
+    fast: dict[int, bool] = {}  # channel id -> raw bytes are standard little-endian CDR (reader.fast_cdr)
     tf = TFBuffer(tolerance_ns=options.tf_tolerance_ns, max_gap_ns=options.tf_max_gap_ns)
     cam_info: dict[str, depthmod.Intrinsics] = {}
     depth_images: dict[str, deque] = {}
@@ -268,7 +297,10 @@ def build_log_graph(path: str | os.PathLike[str], labels: LabelMap,
             continue
         if kind == IGNORED:
             continue
-        if kind == TF and msg.data[1:2] == b"\x01":
+        standard = fast.get(msg.channel_id)
+        if standard is None:
+            standard = fast[msg.channel_id] = reader.fast_cdr(msg.channel_id)
+        if kind == TF and standard and msg.data[1:2] == b"\x01":
             packed = cdr.tf_packed(msg.data)  # most /tf messages: one struct call, no per-sample objects
             if packed is not None:
                 try:
@@ -276,7 +308,7 @@ def build_log_graph(path: str | os.PathLike[str], labels: LabelMap,
                 except ValueError as err:
                     reader._fail(f"message {msg.index} on {msg.topic}: {err}", msg.offset, lost=1)
                 continue
-        if kind == CAMERA_INFO and cam_info and msg.data[1:2] == b"\x01":
+        if kind == CAMERA_INFO and cam_info and standard and msg.data[1:2] == b"\x01":
             # Only a frame's first CameraInfo is used: read the frame name and skip the rest, as the
             # messages of topics ingest does not need are not decoded either.
             try:
@@ -369,6 +401,10 @@ def build_log_graph(path: str | os.PathLike[str], labels: LabelMap,
     actions = _actions(action_records, tf, options, reader, episodes, Path(path).stem)
     placed = _place(found, tf, options, report, episodes)
     report.placed = len(placed.message_index)
+    if report.missing_frames:
+        report.tf_frames = tf.frames
+    if report.detections and not report.placed:
+        raise LogError(path, nothing_placed(report, options))
     report.actions = len(actions)
     report.episodes = len(set(placed.episode.tolist()) | {a.episode for a in actions})
     text = log_triples(identity, robot, placed, episodes, actions)
@@ -377,6 +413,23 @@ def build_log_graph(path: str | os.PathLike[str], labels: LabelMap,
     report.dropped = Counter({k: v for k, v in report.dropped.items() if v})
     report.seconds = time.perf_counter() - started
     return LogGraph(graph, data, report)
+
+
+def nothing_placed(report: IngestReport, options: IngestOptions) -> str:
+    """Why a log with detections placed none of them: the reasons, the frames TF lacks (and those it
+    has), the labels nobody maps, and what to do."""
+    drops = ", ".join(f"{n} {why}" for why, n in sorted(report.dropped.items(), key=lambda kv: -kv[1])
+                      if n)
+    text = f"none of its {report.detections} detections could be placed ({drops})"
+    if report.missing_frames:
+        text += ("; " + missing_frames_text(report)
+                 + f"; map frame {options.map_frame!r}, base frame {options.base_frame!r}: give the robot's "
+                   "frames with --map-frame/--base-frame or --profile")
+    if report.unknown_labels:
+        shown = ", ".join(f"{k!r} x{n}" for k, n in report.unknown_labels.most_common(8))
+        text += (f"; labels no ontology class has: {shown}: a detector with its own labels (numeric ids, "
+                 "COCO-80/91 indices) needs --profile with its label map")
+    return text
 
 
 _STARTS = {"start": "patrol", "patrol_start": "patrol", "episode_start": "patrol", "task_start": "tidy",
@@ -507,11 +560,15 @@ def _place(found: _Collector, tf: TFBuffer, options: IngestOptions, report: Inge
     position = np.zeros((n, 3))
     ok = np.zeros(n, dtype=bool)
     frames = np.asarray(found.frame, dtype=object)
+    unconnected = np.zeros(n, dtype=bool)  # no TF path at any time: a frame TF never provides
+    known = tf.frames
     for frame in set(found.frame):
         sel = np.nonzero(frames == frame)[0]
         try:
             R, t, good = tf.lookup_many(options.map_frame, frame, stamps[sel])
         except TransformError:
+            unconnected[sel] = True
+            report.missing_frames.update(f for f in (frame, options.map_frame) if f not in known)
             continue
         position[sel] = np.einsum("nij,nj->ni", R, points[sel]) + t
         ok[sel] = good
@@ -520,8 +577,13 @@ def _place(found: _Collector, tf: TFBuffer, options: IngestOptions, report: Inge
         pose = np.column_stack([tb[:, 0], tb[:, 1], yaw_of(Rb)])
     except TransformError:
         pose, good_b = np.zeros((n, 3)), np.zeros(n, dtype=bool)
+        unconnected[:] = n > 0
+        report.missing_frames.update(f for f in (options.base_frame, options.map_frame) if f not in known)
+    if unconnected.any() and not report.missing_frames:
+        report.missing_frames.add("(frames in two TF trees: " + ", ".join(sorted(_roots(tf))) + ")")
     ok &= good_b
-    report.dropped[NO_TRANSFORM] += int(n - ok.sum())
+    report.dropped[NO_TF_FRAME] += int(unconnected.sum())
+    report.dropped[NO_TRANSFORM] += int(n - ok.sum() - unconnected.sum())
     score = np.asarray(found.score, dtype=np.float64)
     finite = np.isfinite(position).all(axis=1) & np.isfinite(score) & np.isfinite(pose).all(axis=1)
     report.dropped[BAD_VALUE] += int((ok & ~finite).sum())
@@ -762,10 +824,11 @@ def log_graph(store: Store, log: str | os.PathLike[str]) -> NamedNode:
     from kb.errors import UsageError
 
     text = str(log)
-    if os.path.isfile(text):
-        reader = LogReader(text, recover=True)
-        for _ in reader:
-            break
+    if os.path.isfile(text) or is_bag(text):
+        reader = open_log(text, recover=True)
+        if isinstance(reader, LogReader):  # its identity time is known once it has started reading
+            for _ in reader:
+                break
         graph = graphs.episodic(log_identity(text, reader.identity_time).log_id)
     elif text.startswith(graphs.EPISODIC_PREFIX):
         try:

@@ -87,7 +87,38 @@ class ReadReport:
         return bool(self.problems)
 
 
-class LogReader:
+class ReaderBase:
+    """What every log reader does at a problem and with each message it keeps (``path``, ``recover``,
+    ``report`` and the times are the reader's)."""
+
+    path: str
+    recover: bool
+    report: ReadReport
+    start_time: int | None   # the earliest log time kept
+    first_time: int | None   # the log time of the first message read
+    _last_time: int | None   # the latest log time kept: the log's end time
+
+    def _keep(self, log_time: int) -> None:
+        if self._last_time is None or log_time > self._last_time:
+            self._last_time = log_time
+        if self.first_time is None:
+            self.first_time = log_time
+        if self.start_time is None or log_time < self.start_time:
+            self.start_time = log_time
+        self.report.messages += 1
+
+    def _fail(self, problem: str, offset: int | None = None, *, lost: int = 0,
+              bytes_lost: int = 0, uncountable: bool = False) -> None:
+        """Raise in strict mode; in recover mode record the loss and carry on."""
+        if not self.recover:
+            raise LogError(self.path, problem, offset)
+        self.report.lost_messages += lost
+        self.report.lost_bytes += bytes_lost
+        self.report.lost_unknown |= uncountable
+        self.report.problems.append(problem if offset is None else f"{problem} at offset {offset}")
+
+
+class LogReader(ReaderBase):
     """Iterate a log's messages in file order; decode the ones a caller needs with :meth:`decode`."""
 
     def __init__(self, path: str | os.PathLike[str], *, recover: bool = False) -> None:
@@ -104,6 +135,7 @@ class LogReader:
         self._factory = DecoderFactory()
         self._decoders: dict[int, Callable[[bytes], Any]] = {}
         self._values: dict[int, Callable[[bytes], Any]] = {}
+        self._fast: dict[int, bool] = {}
         self._last_time: int | None = None  # the latest log time kept: the log's end time
         self._next_index = 0
         self._channel_counts: dict[int, int] = {}
@@ -125,17 +157,6 @@ class LogReader:
             if value is not None:
                 return value
         return None
-
-    # -- errors -----------------------------------------------------------------------------------------
-    def _fail(self, problem: str, offset: int | None = None, *, lost: int = 0,
-              bytes_lost: int = 0, uncountable: bool = False) -> None:
-        """Raise in strict mode; in recover mode record the loss and carry on."""
-        if not self.recover:
-            raise LogError(self.path, problem, offset)
-        self.report.lost_messages += lost
-        self.report.lost_bytes += bytes_lost
-        self.report.lost_unknown |= uncountable
-        self.report.problems.append(problem if offset is None else f"{problem} at offset {offset}")
 
     # -- reading ----------------------------------------------------------------------------------------
     def __iter__(self) -> Iterator[LogMessage]:
@@ -501,16 +522,22 @@ class LogReader:
                        f"({log_time} ns < {last} ns)", offset, lost=1)
             return None
         self._channel_last[channel_id] = log_time
-        if self._last_time is None or log_time > self._last_time:
-            self._last_time = log_time
-        if self.first_time is None:
-            self.first_time = log_time
-        if self.start_time is None or log_time < self.start_time:
-            self.start_time = log_time
-        self.report.messages += 1
+        self._keep(log_time)
         return LogMessage(index, channel_index, known[0], known[1], log_time, offset, data, channel_id)
 
     # -- decoding ---------------------------------------------------------------------------------------
+    def fast_cdr(self, channel_id: int) -> bool:
+        """True when the channel's messages are CDR in the standard (Humble) layout, so the hand-written
+        decoders of :mod:`kb.ingest.cdr` (and ingest's shortcuts over raw bytes) apply."""
+        fast = self._fast.get(channel_id)
+        if fast is None:
+            channel = self.channels[channel_id]
+            schema = self.schemas[channel.schema_id]
+            fast = self._fast[channel_id] = (channel.message_encoding == "cdr" and schema.encoding == "ros2msg"
+                                             and cdr.fits(cdr.canonical(schema.name),
+                                                          schema.data.decode("utf-8", "replace")))
+        return fast
+
     def values(self, message: LogMessage) -> Any | None:
         """The message as the plain values of :mod:`kb.ingest.cdr` (its types only), or None (recover mode)
         when it does not decode. The hand-written decoder serves a channel whose schema has the standard
@@ -530,9 +557,7 @@ class LogReader:
         channel = self.channels[cid]
         schema = self.schemas[channel.schema_id]
         name = cdr.canonical(schema.name)
-        standard = (channel.message_encoding == "cdr" and schema.encoding == "ros2msg"
-                    and cdr.fits(name, schema.data.decode("utf-8", "replace")))
-        fast = cdr.FAST.get(name) if standard else None
+        fast = cdr.FAST.get(name) if self.fast_cdr(cid) else None
         convert = cdr.CONVERT.get(name, lambda decoded: decoded)  # CameraInfo, Image: same field names
 
         def values(data: bytes) -> Any:

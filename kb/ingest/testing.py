@@ -14,9 +14,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import yaml
 from mcap_ros2.writer import Writer
 
-from kb.ingest import msgdefs
+from kb.ingest import cdr, msgdefs
 
 NS = 1_000_000_000
 
@@ -310,3 +311,129 @@ def store_snapshot(store) -> "Dataset":
     dataset = Dataset(store.quads())
     dataset.canonicalize(CanonicalizationAlgorithm.UNSTABLE)
     return dataset
+
+
+# -- the same messages as rosbag2 and ROS 1 write them (the ``rosbags`` package, an independent writer) -----
+def write_bag(mcap_path: str | Path, out: str | Path, *, storage: str = "mcap", compression: str = "",
+              split: int = 1, ros1: bool = False, frames: dict[str, str] | None = None,
+              labels: dict[str, str] | None = None) -> Path:
+    """Every message of an MCAP log (the sim's, say), rewritten by ``rosbags``' own writers.
+
+    ``ros1``: one ROS 1 ``.bag`` file at ``out`` (messages converted from CDR by ``rosbags``, headers
+    gaining ROS 1's ``seq``). Otherwise a rosbag2 folder at ``out``: ``storage`` ``mcap`` or ``sqlite3``,
+    ``compression`` ``""``, ``"file"`` or ``"message"`` (zstd), ``split`` files as ``ros2 bag record
+    --max-bag-duration`` writes them: consecutive stretches of time, each its own storage file, listed in
+    one ``metadata.yaml`` (``rosbags`` does not split, so each stretch is written as its own bag and the
+    metadata of the parts is merged the way rosbag2's does; ``/tf_static`` is then only in the first).
+
+    ``frames`` renames TF frames and header frames (``{"base_link": "base_footprint"}``: a robot with
+    other frame names) and ``labels`` detector labels (``{"bottle": "44"}``: numeric class ids), both by
+    decoding and re-encoding the messages through ``rosbags``."""
+    from rosbags.rosbag1 import Writer as Writer1
+    from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer as Writer2
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    from kb.ingest.reader import LogReader
+
+    reader = LogReader(mcap_path)
+    messages = list(reader)
+    types: dict[str, str] = {}
+    for m in messages:
+        schema = reader.schemas[reader.channels[m.channel_id].schema_id]
+        types.setdefault(m.topic, schema.name)
+    store = get_typestore(Stores.EMPTY)
+    typs: dict = {}
+    for schema in reader.schemas.values():
+        typs.update(get_types_from_msg(schema.data.decode(), cdr.canonical(schema.name)))
+    store.register(typs)
+    if frames or labels:
+        messages = [m._replace(data=bytes(_rename(store, m, frames or {}, labels or {}))) for m in messages]
+    topics = list(dict.fromkeys(m.topic for m in messages))
+    out = Path(out)
+    if ros1:
+        # ROS 1's types: noetic's (std_msgs/Header with seq), plus the log's own for what noetic lacks.
+        noetic = get_typestore(Stores.ROS1_NOETIC)
+        noetic.register({k: v for k, v in typs.items() if k not in noetic.fielddefs})
+        with Writer1(out) as writer:
+            conns = {t: writer.add_connection(t, cdr.canonical(types[t]), typestore=noetic) for t in topics}
+            for m in messages:
+                name = cdr.canonical(m.type)
+                msg = _to_ros1(noetic, store.deserialize_cdr(m.data, name))
+                writer.write(conns[m.topic], m.log_time, noetic.serialize_ros1(msg, name))
+        return out
+    plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+    bounds = [messages[len(messages) * i // split].log_time for i in range(1, split)] if split > 1 else []
+    parts: list[list] = [[] for _ in range(split)]
+    for m in messages:
+        parts[sum(m.log_time >= b for b in bounds)].append(m)
+    out.mkdir(parents=True)
+    metas = []
+    for i, part in enumerate(parts):
+        where = out / f".part{i}"
+        writer = Writer2(where, version=9, storage_plugin=plugin)
+        if compression:
+            writer.set_compression(CompressionMode[compression.upper()], CompressionFormat.ZSTD)
+        with writer:
+            conns = {t: writer.add_connection(t, cdr.canonical(types[t]), typestore=store) for t in topics}
+            for m in part:
+                writer.write(conns[m.topic], m.log_time, m.data)
+        meta = yaml.safe_load((where / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        (name,) = meta["relative_file_paths"]
+        target = f"{out.name}_{i}{name[len(where.name):]}"
+        (where / name).rename(out / target)
+        meta["relative_file_paths"] = [target]
+        meta["files"][0]["path"] = target
+        metas.append(meta)
+        for leftover in where.iterdir():
+            leftover.unlink()
+        where.rmdir()
+    merged = metas[0]
+    for meta in metas[1:]:
+        merged["relative_file_paths"] += meta["relative_file_paths"]
+        merged["files"] += meta["files"]
+        merged["message_count"] += meta["message_count"]
+        for mine, theirs in zip(merged["topics_with_message_count"], meta["topics_with_message_count"]):
+            mine["message_count"] += theirs["message_count"]
+    first = min(m["starting_time"]["nanoseconds_since_epoch"] for m in metas if m["message_count"])
+    last = max(m["starting_time"]["nanoseconds_since_epoch"] + m["duration"]["nanoseconds"] for m in metas
+               if m["message_count"])
+    merged["starting_time"] = {"nanoseconds_since_epoch": first}
+    merged["duration"] = {"nanoseconds": last - first}
+    (out / "metadata.yaml").write_text(yaml.safe_dump({"rosbag2_bagfile_information": merged}, sort_keys=False))
+    return out
+
+
+def _to_ros1(noetic, obj: object) -> object:
+    """A rosbags ROS 2 message object as the ROS 1 type of the same name (a header gains ``seq`` 0)."""
+    if isinstance(obj, list):
+        return [_to_ros1(noetic, o) for o in obj]
+    if not hasattr(obj, "__dataclass_fields__"):
+        return obj
+    cls = noetic.types[obj.__msgtype__]
+    values = {f: _to_ros1(noetic, getattr(obj, f)) for f in obj.__dataclass_fields__ if hasattr(obj, f)}
+    # ROS 1 names some fields in capitals (CameraInfo's K, D, R, P); a field ROS 2 lacks (seq) is 0.
+    return cls(**{f: values.get(f, values.get(f.lower(), 0)) for f in cls.__dataclass_fields__})
+
+
+def _rename(store, m, frames: dict[str, str], labels: dict[str, str]):
+    """A message with its frame names and detector labels replaced (decoded and re-encoded by rosbags)."""
+    name = cdr.canonical(m.type)
+    msg = store.deserialize_cdr(m.data, name)
+
+    def visit(obj: object) -> None:
+        if isinstance(obj, list):
+            for item in obj:
+                visit(item)
+            return
+        if not hasattr(obj, "__dataclass_fields__"):
+            return
+        for field_name in obj.__dataclass_fields__:
+            value = getattr(obj, field_name)
+            if field_name in ("frame_id", "child_frame_id") and isinstance(value, str):
+                setattr(obj, field_name, frames.get(value.lstrip("/"), value))
+            elif field_name == "class_id" and isinstance(value, str):
+                setattr(obj, field_name, labels.get(value, value))
+            else:
+                visit(value)
+    visit(msg)
+    return store.serialize_cdr(msg, name)

@@ -1,8 +1,10 @@
-"""``tidykb ingest FILE.mcap... | DIR``: robot logs (patrol logs with detections, the executor's action logs)
-into episodic memory, one graph per log, each all-or-nothing; several logs are written in batches
-(``kb.ingest.ingest_many``) under one progress bar, a refused log reported on one line without stopping
-the others. Exit 0: every log written whole; 3: written, but some logs were refused or (--recover)
-salvaged with data lost; 1: nothing was written (every log refused)."""
+"""``tidykb ingest LOG... | DIR``: robot logs (ROS 2 MCAP files, rosbag2 bag folders, ROS 1 bags; patrol
+logs with detections, the executor's action logs) into episodic memory, one graph per log, each
+all-or-nothing; several logs are written in batches (``kb.ingest.ingest_many``) under one progress bar, a
+refused log reported on one line without stopping the others. A log with detections of which none could
+be placed is refused, naming why (a frame TF never provides, labels no class has). Exit 0: every log
+written whole; 3: written, but some logs were refused or (--recover) salvaged with data lost; 1: nothing
+was written (every log refused)."""
 from __future__ import annotations
 
 import argparse
@@ -12,9 +14,11 @@ from pathlib import Path
 from kb import bootstrap
 from kb.errors import EXIT_DATA_LOST, EXIT_FAILURE, EXIT_OK, InputError, UsageError
 from kb.ingest import IngestOptions, IngestReport, LabelMap, ingest_many
+from kb.ingest.bags import find_logs
 from tidykb.cli._common import store_from
 
-HELP = "ingest ROS 2 MCAP robot logs (patrols, the executor's action logs) into episodic memory (one graph per log)"
+HELP = ("ingest robot logs (ROS 2 MCAP, rosbag2 and ROS 1 bags; patrols, the executor's action logs) into "
+        "episodic memory (one graph per log)")
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -23,7 +27,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "again replaces its graph. A damaged log is refused unless --recover, which writes what could be "
         "read. Exit 0: all written; 3: the others written, but a log was refused or salvaged with data "
         "lost; 1: nothing written.")
-    parser.add_argument("paths", nargs="+", metavar="FILE.mcap|DIR", help="log files, or folders of *.mcap")
+    parser.add_argument("paths", nargs="+", metavar="LOG|DIR",
+                        help="logs: ROS 2 MCAP files, rosbag2 bag folders (metadata.yaml: MCAP or SQLite, split, "
+                             "compressed), ROS 1 .bag files; or folders holding them")
     parser.add_argument("--recover", action="store_true",
                         help="salvage the readable part of damaged logs: write it, report messages kept and "
                              "lost, exit 3")
@@ -34,13 +40,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def log_files(paths: list[str]) -> list[Path]:
+    """The logs named: files as they are, a rosbag2 folder (``metadata.yaml``) as one log, any other folder
+    walked for the logs inside (rosbag2 folders, ``.mcap``, ``.bag``, ``.db3``)."""
     files: list[Path] = []
     for text in paths:
         path = Path(text)
         if path.is_dir():
-            found = sorted(path.glob("*.mcap"))
+            found = find_logs(path)
             if not found:
-                raise UsageError(f"{text}: no .mcap files in this folder")
+                raise UsageError(f"{text}: no logs in this folder (rosbag2 folders with metadata.yaml, "
+                                 ".mcap, .bag or .db3 files)")
             files += found
         elif path.is_file():
             files.append(path)

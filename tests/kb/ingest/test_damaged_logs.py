@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from kb.ingest import IngestOptions, LogError, LogReader, ingest
+from kb.ingest import IngestOptions, LogError, LogReader, ingest, log_identity
 from kb.ingest.testing import (LogWriter, official_reader_accepts, store_snapshot, top_level_records,
                                write_patrol_log)
 
@@ -120,14 +120,21 @@ def test_losing_the_first_chunk_keeps_the_log_identity_and_its_channels(kb_store
     damaged = tmp_path / "copy" / log.name
     damaged.parent.mkdir()
     damaged.write_bytes(bytes(data))
-    report = ingest(kb_store, damaged, IngestOptions(recover=True))
-    assert report.log_id == full.log_id
+    reader = LogReader(damaged, recover=True)
+    for _ in reader:
+        pass
+    assert log_identity(damaged, reader.identity_time).log_id == full.log_id
     # Every later message is read (its channel comes from the summary); only the first chunk's are lost,
-    # counted by its message indexes. (Its static transforms are lost with it, so nothing is placed.)
-    assert not any("never declares" in line for line in report.read.problems), report.read.problems
-    assert report.read.messages + report.read.lost_messages == full.read.messages
-    assert report.read.messages > full.read.messages * 0.8 and not report.read.lost_unknown
-    assert len([g for g in kb_store.graphs() if "episodic" in g.value]) == 1
+    # counted by its message indexes.
+    assert not any("never declares" in line for line in reader.report.problems), reader.report.problems
+    assert reader.report.messages + reader.report.lost_messages == full.read.messages
+    assert reader.report.messages > full.read.messages * 0.8 and not reader.report.lost_unknown
+    # Its static transforms are lost with it, so nothing is placed: the salvage is refused, naming the
+    # frame, and the full log's graph stays as it was.
+    before = store_snapshot(kb_store)
+    with pytest.raises(LogError, match="'camera_optical_frame' never in its TF"):
+        ingest(kb_store, damaged, IngestOptions(recover=True))
+    assert store_snapshot(kb_store) == before
 
 
 def test_a_log_time_of_2_to_the_63_is_refused_or_dropped_not_a_traceback(kb_store, tmp_path, objects):

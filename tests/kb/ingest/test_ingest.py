@@ -11,7 +11,7 @@ from pyoxigraph import NamedNode, RdfFormat, parse
 
 from kb import graphs
 from kb.errors import UsageError
-from kb.ingest import IngestOptions, build_log_graph, forget, ingest
+from kb.ingest import IngestOptions, LogError, build_log_graph, forget, ingest
 from kb.ingest.ingest import NO_TRANSFORM, UNKNOWN_LABEL
 from kb.ingest.labels import LabelMap
 from kb.ingest.testing import Patrol, store_snapshot, write_patrol_log
@@ -105,14 +105,20 @@ def test_reingest_is_isomorphic_and_forget_removes_only_that_log(kb_store, fast_
         forget(kb_store, path)
 
 
-def test_detection_without_transform_is_dropped_not_guessed(kb_store, tmp_path, objects) -> None:
-    # TF at 10 Hz, detections ... but the TF stream stops halfway: later detections cannot be placed.
+def test_a_frame_tf_never_provides_is_named_and_nothing_is_written(kb_store, tmp_path, objects) -> None:
     path = tmp_path / "tf-gap.mcap"
     truth = write_patrol_log(path, objects[:1], patrol=Patrol(duration_s=10.0))
     full = ingest(kb_store, path)
-    strict = ingest(kb_store, path, IngestOptions(base_frame="no_such_frame"))
     assert full.placed == len(truth.detections)
-    assert strict.placed == 0 and strict.dropped[NO_TRANSFORM] == len(truth.detections)
+    forget(kb_store, path)
+    before = store_snapshot(kb_store)
+    with pytest.raises(LogError) as caught:
+        ingest(kb_store, path, IngestOptions(base_frame="no_such_frame"))
+    text = str(caught.value)
+    assert f"none of its {len(truth.detections)} detections could be placed" in text
+    assert "'no_such_frame' never in its TF" in text
+    assert "(its frames: base_link, camera_link, camera_optical_frame, map, odom)" in text
+    assert store_snapshot(kb_store) == before  # no empty graph
 
 
 def test_episode_markers_become_episodes(kb_store, fast_log) -> None:

@@ -118,11 +118,24 @@ def match_objects(found: Sequence, truth_patrol: dict, max_distance: float = 0.2
     return out
 
 
+def context_violations(truth: dict, truth_patrol: dict) -> set[str]:
+    """The objects of a patrol in a region their class is kept in at another time but not by the habit in
+    force at the patrol's start (``sim.household.Habits.other_times``, from the truth's habits)."""
+    from datetime import datetime
+
+    from sim.household import Habits
+
+    habits = Habits(truth["habits"])
+    start = datetime.fromisoformat(truth_patrol["start"].replace("Z", "+00:00"))
+    return {oid for oid, o in truth_patrol["objects"].items() if o["region"] in habits.other_times(o["class"], start)}
+
+
 def score_patrol(found: Sequence, truth_patrol: dict, seen: set[str], portable: set[str],
-                 scores: Scores) -> None:
+                 scores: Scores, also_right: set[str] = frozenset()) -> None:  # type: ignore[assignment]
     """Add one patrol's flags to ``scores``. Positives: unusual objects of portable classes the patrol
     saw (``seen``: object ids with at least one detection). A flag on an unusual object under a
-    look-alike class counts as found (``scores.wrong_class`` counts those)."""
+    look-alike class counts as found (``scores.wrong_class`` counts those). A flag on an object of
+    ``also_right`` (e.g. `context_violations`) is no false positive, though not required for recall."""
     matched = match_objects(found, truth_patrol)
     flagged = set()
     for i, m in enumerate(found):
@@ -133,6 +146,8 @@ def score_patrol(found: Sequence, truth_patrol: dict, seen: set[str], portable: 
                 scores.tp += 1
                 scores.wrong_class += 0 if right_class else 1
                 flagged.add(oid)
+        elif oid in also_right:
+            pass
         else:
             scores.fp += 1
             scores.false_positives.append((truth_patrol["id"], oid or "?", o["region"] if o else "?", m.probability))

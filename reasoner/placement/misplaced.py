@@ -37,7 +37,8 @@ MIN_REGION_DAYS = 3
 #: In a time context, a place holding less than this share of the context's placements is not usual.
 MIN_CONTEXT_SHARE = 0.05
 #: An object at one of its class's places is out of context when the place's share now is below this
-#: fraction of its share at the class's peak time for it (the breakfast table at 21:00).
+#: fraction of its share at the class's peak time for it (the breakfast table at 21:00) and is not one of
+#: its usual places now (``MIN_CONTEXT_SHARE``).
 OUT_OF_CONTEXT_RATIO = 0.35
 #: Mahalanobis distance within which an object is at a place (out-of-context test).
 AT_PLACE = 3.0
@@ -199,19 +200,24 @@ class MisplacedContext:
                     self._peaks_at = getattr(self, "_peaks_at", {})
                     self._peaks_at[(key, c)] = self.peaks(c)
             self._at[key] = (models, usual, keys)
-        self._key_now = key
         return self._at[key]
 
-    def out_of_context(self, cls: str, model, position: np.ndarray) -> float | None:
-        """For a class judged in context (`at` called last): when ``position`` is at one of its places
-        (within ``AT_PLACE`` standard deviations), the place's share now over its peak share at the
-        class's other times; else None."""
-        peak = getattr(self, "_peaks_at", {}).get((getattr(self, "_key_now", None), cls))
+    def out_of_context(self, cls: str, model, position: np.ndarray, t: datetime) -> float | None:
+        """For a class judged in context at ``t`` (by `at`): when ``position`` is at one of its places
+        (within ``AT_PLACE`` standard deviations) that holds less than ``MIN_CONTEXT_SHARE`` now, the
+        place's share now over its peak share at the class's other times; else None."""
+        from reasoner.placement.context import _utc, day_part
+
+        t = _utc(t)
+        peak = getattr(self, "_peaks_at", {}).get(((day_part(t), t.isoweekday()), cls))
         if peak is None or not len(peak):
             return None
         d = _mahalanobis(model, position)
         j = int(np.argmin(d))
-        if d[j] > AT_PLACE or peak[j] <= 0:
+        # A place holding MIN_CONTEXT_SHARE now is one of the class's usual ones now (as for the region
+        # rules), however much more it is used at other times: a coarse scheme (day kinds alone) lumps the
+        # evenings a laptop spends on the sofa in with the weekday's desk hours.
+        if d[j] > AT_PLACE or peak[j] <= 0 or model.weights[j] >= MIN_CONTEXT_SHARE:
             return None
         return float(model.weights[j] / peak[j])
 
@@ -380,7 +386,7 @@ def misplaced(store: Store, *, below: float = MISPLACED_BELOW, patrol: str | Non
         p = float(models[g[0].cls].probability(pos.reshape(1, 3))[0])
         ratio = None
         if p >= below and g[0].cls in keys:
-            ratio = ctx.out_of_context(g[0].cls, models[g[0].cls], pos)
+            ratio = ctx.out_of_context(g[0].cls, models[g[0].cls], pos, when)  # type: ignore[arg-type]
         if p < below or (ratio is not None and ratio < OUT_OF_CONTEXT_RATIO):
             found.append((g, pos, p, ratio))
     where = ctx.locator.regions([pos for _, pos, _, _ in found]) if found else []

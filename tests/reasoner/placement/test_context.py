@@ -18,7 +18,7 @@ from kb import graphs
 from kb.bootstrap import ensure_ontology
 from kb.store import open_store
 from kb.validation import validate
-from kb.vocab import RDF, SOSA, XSD, individual, tidy
+from kb.vocab import PROV, RDF, SOSA, XSD, individual, tidy
 from reasoner.placement.context import choose_context, context_at
 from reasoner.placement.facts import fit_places, learn_placements
 from reasoner.placement.places import stored_models, stored_places, stored_schemes
@@ -32,7 +32,7 @@ TABLE, CUPBOARD, COUNTER, COFFEE = (2.0, 1.0, 0.76), (0.5, 3.0, 1.1), (3.0, 3.0,
 
 def _where(cls: str, t: datetime, rng: np.random.Generator) -> tuple[float, float, float]:
     if cls == "Cup":
-        spots, p = (TABLE, CUPBOARD), ((0.9, 0.1) if 6 <= t.hour < 11 else (0.1, 0.9))
+        spots, p = (TABLE, CUPBOARD), ((0.9, 0.1) if 6 <= t.hour < 11 else (0.01, 0.99))
     elif cls == "Donut":
         spots, p = (COFFEE, COUNTER), ((0.85, 0.15) if t.isoweekday() >= 6 else (0.1, 0.9))
     else:  # Banana: no time dependence
@@ -48,10 +48,16 @@ def synthetic_memory(seed: int = 0) -> tuple[dict[str, list], list[tuple[str, da
     n = 0
     for day in range(7 * WEEKS):
         graph = graphs.episodic(f"synthetic-week{day // 7}").value
-        for hour in PATROL_HOURS:
+        for index, hour in enumerate(PATROL_HOURS):
             t0 = START + timedelta(days=day, hours=hour)
+            episode = individual(f"episode/synthetic/{day}-{index}")
+            by_graph.setdefault(graph, []).extend([
+                Triple(episode, RDF.type, tidy.Patrol),
+                Triple(episode, PROV.startedAtTime, Literal(t0.strftime("%Y-%m-%dT%H:%M:%SZ"), datatype=XSD.dateTime))])
             for cls in ("Cup", "Banana", "Donut"):
                 spot = np.array(_where(cls, t0, rng))
+                if day == 7 * WEEKS - 1 and index == len(PATROL_HOURS) - 1 and cls == "Cup":
+                    spot = np.array(TABLE)  # the last patrol (Sunday 21:00): a breakfast cup left out
                 for view in range(4):  # one object seen from a few stops
                     t = t0 + timedelta(seconds=30 * view + (hash(cls) % 7))
                     pos = spot + rng.normal(0, [0.02, 0.02, 0.003])
@@ -62,7 +68,9 @@ def synthetic_memory(seed: int = 0) -> tuple[dict[str, list], list[tuple[str, da
                         Triple(d, SOSA.resultTime, Literal(t.strftime("%Y-%m-%dT%H:%M:%SZ"), datatype=XSD.dateTime)),
                         Triple(d, tidy.x, Literal(repr(float(pos[0])), datatype=XSD.double)),
                         Triple(d, tidy.y, Literal(repr(float(pos[1])), datatype=XSD.double)),
-                        Triple(d, tidy.z, Literal(repr(float(pos[2])), datatype=XSD.double))])
+                        Triple(d, tidy.z, Literal(repr(float(pos[2])), datatype=XSD.double)),
+                        Triple(d, tidy.inEpisode, episode),
+                        Triple(d, tidy.confidence, Literal("0.9", datatype=XSD.double))])
                     made.append((cls, t, pos))
     return by_graph, made
 
@@ -199,3 +207,18 @@ def test_explanations_say_which_context_decided(learned):
              for p in stored_places(store, cup, at=t)[cup].places}
     assert np.allclose(means[at_breakfast.candidates[0].place_iri][:2], TABLE[:2], atol=0.05)
     assert np.allclose(means[at_night.candidates[0].place_iri][:2], CUPBOARD[:2], atol=0.05)
+
+
+def test_a_cup_left_on_the_breakfast_table_at_night_is_out_of_context(learned):
+    """The last patrol (Sunday 21:00) sees a cup on the table: usual at breakfast, out of context now.
+    The context-free judgement lets it pass (the table is one of the cup's places)."""
+    from reasoner.placement.misplaced import misplaced
+
+    store, _, _ = learned
+    cup = str(tidy.Cup.value)
+    aware = [m for m in misplaced(store) if m.cls == cup]
+    assert len(aware) == 1 and np.allclose(aware[0].position[:2], TABLE[:2], atol=0.05)
+    assert aware[0].context == "Evening" and aware[0].out_of_context < 0.35
+    assert not [m for m in misplaced(store, contexts=False) if m.cls == cup]
+    # Judged at breakfast time instead, it is where it belongs.
+    assert not [m for m in misplaced(store, at=datetime(2026, 2, 15, 8, tzinfo=timezone.utc)) if m.cls == cup]

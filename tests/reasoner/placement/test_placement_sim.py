@@ -72,7 +72,8 @@ def learn_and_evaluate(location: Path, truth: dict, engine: str) -> dict:
         scores = evaluate.Scores()
         for p in test_patrols:
             found = misplaced(store, patrol=p["id"], context=context)
-            evaluate.score_patrol(found, p, evaluate.seen_objects(truth, p["id"]), set(context.models), scores)
+            evaluate.score_patrol(found, p, evaluate.seen_objects(truth, p["id"]), set(context.models), scores,
+                                  also_right=evaluate.context_violations(truth, p))
         triples = list(store.quads(graphs.PLACEMENT))
     finally:
         store.close()
@@ -97,9 +98,10 @@ def test_every_habit_region_is_found(learned):
 
 
 def test_misplaced_objects_precision_and_recall(learned):
-    """Held-out patrols (days 31..40): of the objects flagged, >= 90% are truly unusual placements, and
-    >= 90% of the unusual placements the patrols saw are flagged (measured: 16 of 17 flags right, all 16
-    found)."""
+    """Held-out patrols (days 31..40): of the objects flagged, >= 90% are truly unusual placements or out
+    of context (in a region their class is kept in at another time, not at the patrol's: judged in
+    context, a breakfast cup still on the table at 17:30 is out of place), and >= 90% of the unusual
+    placements the patrols saw are flagged (measured: 17 of 18 flags right, all 16 found)."""
     s = learned["scores"]
     assert s.tp >= 10
     assert s.recall >= 0.9, s.misses
@@ -119,7 +121,8 @@ def test_the_probability_threshold_alone_is_not_enough(sim_memory):
         for p in held_out:
             found = misplaced(store, patrol=p["id"], context=context, min_confidence=0.0, by_region=False,
                               lookalikes=False)
-            evaluate.score_patrol(found, p, evaluate.seen_objects(truth, p["id"]), set(context.models), scores)
+            evaluate.score_patrol(found, p, evaluate.seen_objects(truth, p["id"]), set(context.models), scores,
+                                  also_right=evaluate.context_violations(truth, p))
     finally:
         store.close()
     assert scores.recall >= 0.9 and scores.precision < 0.5
@@ -175,7 +178,7 @@ def test_engines_select_the_same_models(sim_memory):
             if q.predicate in (tidy.forClass, tidy.nComponents, tidy.covarianceType, tidy.bic):
                 out.setdefault(q.subject, {})[q.predicate] = q.object.value
         return {m[tidy.forClass]: (int(m[tidy.nComponents]), m[tidy.covarianceType], float(m[tidy.bic]))
-                for m in out.values()}
+                for m in out.values() if tidy.nComponents in m}  # the fitted models, not their time contexts
 
     fast, ref = models(fits["fast"]["triples"]), models(fits["sklearn"]["triples"])
     assert fast.keys() == ref.keys() and len(ref) == 29

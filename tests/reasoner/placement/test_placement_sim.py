@@ -101,7 +101,8 @@ def test_misplaced_objects_precision_and_recall(learned):
     """Held-out patrols (days 31..40): of the objects flagged, >= 90% are truly unusual placements or out
     of context (in a region their class is kept in at another time, not at the patrol's: judged in
     context, a breakfast cup still on the table at 17:30 is out of place), and >= 90% of the unusual
-    placements the patrols saw are flagged (measured: 17 of 18 flags right, all 16 found)."""
+    placements the patrols saw are flagged (measured: 16 of 17 flags right, besides a breakfast cup on the
+    table at 17:30 flagged out of context; all 16 found)."""
     s = learned["scores"]
     assert s.tp >= 10
     assert s.recall >= 0.9, s.misses

@@ -222,3 +222,43 @@ def test_a_cup_left_on_the_breakfast_table_at_night_is_out_of_context(learned):
     assert not [m for m in misplaced(store, contexts=False) if m.cls == cup]
     # Judged at breakfast time instead, it is where it belongs.
     assert not [m for m in misplaced(store, at=datetime(2026, 2, 15, 8, tzinfo=timezone.utc)) if m.cls == cup]
+
+
+@pytest.fixture(scope="module")
+def on_disk(tmp_path_factory):
+    """The synthetic memory in an embedded store on disk, learned, for the command line."""
+    location = str(tmp_path_factory.mktemp("context") / "store")
+    store = open_store(location)
+    try:
+        ensure_ontology(store)
+        by_graph, _ = synthetic_memory()
+        for g, triples in by_graph.items():
+            store.replace_graph(NamedNode(g), triples)
+        learn_placements(store)
+    finally:
+        store.close()
+    return location
+
+
+def test_command_line_takes_a_time(on_disk, capsys, tmp_path):
+    import json as _json
+
+    from tidykb.cli import main
+
+    assert main(["--store", on_disk, "where", "cup", "--at", "2026-02-17T08:00:00Z", "--format", "json"]) == 0
+    morning = _json.loads(capsys.readouterr().out)
+    assert morning["day_part"] == str(tidy.Morning.value)
+    assert np.allclose(morning["places"][0]["mean"][:2], TABLE[:2], atol=0.05)
+    assert main(["--store", on_disk, "where", "cup", "--at", "2026-02-17T21:00"]) == 0
+    out = capsys.readouterr().out
+    assert "evening (19:00-24:00 UTC, every day) model" in out
+    assert main(["--store", on_disk, "explain", "banana", "--at", "2026-02-17T21:00"]) == 0
+    assert "does not depend on the time" in capsys.readouterr().out
+    assert main(["--store", on_disk, "misplaced", "--format", "json"]) == 0
+    flagged = _json.loads(capsys.readouterr().out)
+    assert [m["context"] for m in flagged if m["class"] == str(tidy.Cup.value)] == ["Evening"]
+    assert main(["--store", on_disk, "misplaced", "--context-free", "--format", "json"]) == 0
+    assert not [m for m in _json.loads(capsys.readouterr().out) if m["class"] == str(tidy.Cup.value)]
+    png = tmp_path / "cup.png"
+    assert main(["--store", on_disk, "plot", "placement", "cup", "--at", "2026-02-17T08:00", "-o", str(png)]) == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -127,7 +127,7 @@ def main(argv: list[str] | None = None) -> int:
         for _ in range(args.timing_runs):
             for mode in ("pooled", "contexts"):
                 t = time.perf_counter()
-                summary = learn_placements(store, until=until, contexts=mode == "contexts")
+                learn_placements(store, until=until, contexts=mode == "contexts")
                 seconds[mode].append(time.perf_counter() - t)
         # The stored facts: the context-aware learn (last run).
         schemes = {c.rsplit("#", 1)[-1]: s.scheme for c, s in stored_schemes(store).items()}

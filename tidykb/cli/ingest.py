@@ -9,12 +9,14 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 from kb import bootstrap
 from kb.errors import EXIT_DATA_LOST, EXIT_FAILURE, EXIT_OK, InputError, UsageError
 from kb.ingest import IngestOptions, IngestReport, LabelMap, ingest_many
 from kb.ingest.bags import find_logs
+from kb.ingest.profile import load_profile
 from tidykb.cli._common import store_from
 
 HELP = ("ingest robot logs (ROS 2 MCAP, rosbag2 and ROS 1 bags; patrols, the executor's action logs) into "
@@ -33,9 +35,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--recover", action="store_true",
                         help="salvage the readable part of damaged logs: write it, report messages kept and "
                              "lost, exit 3")
-    parser.add_argument("--map-frame", default="map", help="the fixed frame detections are placed in (map)")
-    parser.add_argument("--base-frame", default="base_link", help="the robot's base frame (base_link)")
-    parser.add_argument("--robot", help="robot name (default: from the log's episode markers, else 'robot')")
+    parser.add_argument("--profile", metavar="FILE",
+                        help="a robot profile (YAML, see robots/README.md): frames, detection and depth topics, "
+                             "the detector's label map (numeric ids, COCO-80/91), the robot's name")
+    parser.add_argument("--map-frame", help="the fixed frame detections are placed in (map; before: the profile's)")
+    parser.add_argument("--base-frame", help="the robot's base frame (base_link; before: the profile's)")
+    parser.add_argument("--robot", help="robot name (default: the profile's, else the log's episode markers, "
+                                        "else 'robot')")
     parser.set_defaults(func=run)
 
 
@@ -60,8 +66,13 @@ def log_files(paths: list[str]) -> list[Path]:
 
 def run(args: argparse.Namespace) -> int:
     files = log_files(args.paths)
-    options = IngestOptions(map_frame=args.map_frame, base_frame=args.base_frame, robot=args.robot,
-                            recover=args.recover)
+    profile = load_profile(args.profile) if args.profile else None
+    options = IngestOptions(recover=args.recover)
+    if profile is not None:
+        options = profile.options(options)
+    explicit = {k: v for k, v in (("map_frame", args.map_frame), ("base_frame", args.base_frame),
+                                  ("robot", args.robot)) if v is not None}
+    options = replace(options, **explicit)
     failed, lost = 0, 0
     kept_messages = lost_messages = 0
     with store_from(args) as store:
@@ -71,6 +82,8 @@ def run(args: argparse.Namespace) -> int:
             labels = LabelMap.from_store(store)
         except UsageError:
             labels = _packaged_labels()
+        if profile is not None:
+            labels = profile.labels(labels)
         bar = _progress(files, args)
 
         def done(i: int, result: IngestReport | InputError) -> None:

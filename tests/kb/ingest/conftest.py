@@ -46,3 +46,22 @@ def fast_log(tmp_path: Path) -> tuple[Path, Truth]:
 def render_log(tmp_path: Path) -> tuple[Path, Truth]:
     path = tmp_path / "render-01.mcap"
     return path, write_patrol_log(path, OBJECTS[:3], mode="2d", patrol=Patrol(duration_s=6.0))
+
+
+@pytest.fixture(scope="session")
+def sim_log(tmp_path_factory) -> Path:
+    """A short recording of the simulated home (one day, one patrol): the sim's own messages."""
+    from sim.record import record_days
+
+    out = tmp_path_factory.mktemp("sim")
+    record_days(out, days=1, patrols_per_day=1)
+    (log,) = sorted(out.glob("*.mcap"))
+    return log
+
+
+@pytest.fixture(scope="session")
+def labels():
+    """The detector labels of the packaged ontology."""
+    from tidykb.cli.ingest import _packaged_labels
+
+    return _packaged_labels()

@@ -13,24 +13,8 @@ from kb.ingest.bags import BagReader, find_logs
 from kb.ingest.reader import LogError, LogReader
 from kb.ingest.testing import write_bag
 from kb.store import open_store
-from tidykb.cli.ingest import _packaged_labels
 
 ROOT = Path(__file__).resolve().parents[3]
-
-
-@pytest.fixture(scope="module")
-def sim_log(tmp_path_factory) -> Path:
-    from sim.record import record_days
-
-    out = tmp_path_factory.mktemp("sim")
-    record_days(out, days=1, patrols_per_day=1)
-    (log,) = sorted(out.glob("*.mcap"))
-    return log
-
-
-@pytest.fixture(scope="module")
-def labels():
-    return _packaged_labels()
 
 
 def normalized(built) -> set[str]:

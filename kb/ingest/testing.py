@@ -316,7 +316,8 @@ def store_snapshot(store) -> "Dataset":
 # -- the same messages as rosbag2 and ROS 1 write them (the ``rosbags`` package, an independent writer) -----
 def write_bag(mcap_path: str | Path, out: str | Path, *, storage: str = "mcap", compression: str = "",
               split: int = 1, ros1: bool = False, frames: dict[str, str] | None = None,
-              labels: dict[str, str] | None = None) -> Path:
+              labels: dict[str, str] | None = None,
+              topic_frames: dict[str, dict[str, str]] | None = None) -> Path:
     """Every message of an MCAP log (the sim's, say), rewritten by ``rosbags``' own writers.
 
     ``ros1``: one ROS 1 ``.bag`` file at ``out`` (messages converted from CDR by ``rosbags``, headers
@@ -328,7 +329,8 @@ def write_bag(mcap_path: str | Path, out: str | Path, *, storage: str = "mcap", 
 
     ``frames`` renames TF frames and header frames (``{"base_link": "base_footprint"}``: a robot with
     other frame names) and ``labels`` detector labels (``{"bottle": "44"}``: numeric class ids), both by
-    decoding and re-encoding the messages through ``rosbags``."""
+    decoding and re-encoding the messages through ``rosbags``; ``topic_frames`` renames frames in one
+    topic's messages only (``{"/camera/depth/image_raw": {"camera_optical_frame": "depth_frame"}}``)."""
     from rosbags.rosbag1 import Writer as Writer1
     from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer as Writer2
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
@@ -346,8 +348,9 @@ def write_bag(mcap_path: str | Path, out: str | Path, *, storage: str = "mcap", 
     for schema in reader.schemas.values():
         typs.update(get_types_from_msg(schema.data.decode(), cdr.canonical(schema.name)))
     store.register(typs)
-    if frames or labels:
-        messages = [m._replace(data=bytes(_rename(store, m, frames or {}, labels or {}))) for m in messages]
+    if frames or labels or topic_frames:
+        messages = [m._replace(data=bytes(_rename(store, m, {**(frames or {}), **(topic_frames or {}).get(m.topic, {})},
+                                                  labels or {}))) for m in messages]
     topics = list(dict.fromkeys(m.topic for m in messages))
     out = Path(out)
     if ros1:

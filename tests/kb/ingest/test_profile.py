@@ -108,3 +108,21 @@ def test_the_cli_takes_a_profile_and_explicit_flags_override_it(pr2_bag, tmp_pat
     assert "unknown labels" not in done.stderr
     bad = cli("ingest", "--profile", str(tmp_path / "missing.yaml"), str(pr2_bag))
     assert bad.returncode == 2 and "cannot read the robot profile" in bad.stderr
+
+
+def test_a_depth_topic_paired_with_a_detection_stream(render_log, labels, tmp_path) -> None:
+    """The depth image registered to the RGB camera but stamped with a frame of its own: unpaired, no
+    detection finds its depth image; paired by the profile, every one is placed as in the original."""
+    path, truth = render_log
+    reference = build_log_graph(path, labels)
+    assert reference.report.placed == len(truth.detections) - reference.report.dropped["unknown label"] > 0
+    bag = write_bag(path, tmp_path / "depth", topic_frames={
+        "/camera/depth/image_raw": {"camera_optical_frame": "camera_depth_optical_frame"}})
+    with pytest.raises(LogError, match="no depth image at its time"):
+        build_log_graph(bag, labels)
+    profile_path = tmp_path / "paired.yaml"
+    profile_path.write_text("topics:\n  depth:\n    /detections: /camera/depth/image_raw\n")
+    profile = load_profile(profile_path)
+    built = build_log_graph(bag, profile.labels(labels), profile.options(IngestOptions()))
+    assert built.report.placed == reference.report.placed
+    assert as_robot(built, "robot") == as_robot(reference, "robot")

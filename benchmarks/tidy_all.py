@@ -172,7 +172,12 @@ def tidy_case(work: Path, base: Path, misplacements: list[tuple[str, str]], days
         result["plan"] = run
         result["truth"] = truth
         if run.solved and execute:
-            ex = run_in_physics(run, truth, case / "plan", **executor_options)
+            try:
+                ex = run_in_physics(run, truth, case / "plan", **executor_options)
+            except Exception as err:  # noqa: BLE001 - a benchmark row, not a crash
+                for o in wanted:
+                    rows[o]["reason"] = f"execution: {type(err).__name__}: {err}"[:300]
+                return result
             result["execution"] = ex
             for o in wanted:
                 if not rows[o]["planned"]:

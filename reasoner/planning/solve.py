@@ -8,7 +8,9 @@ family, reads the same files (`second_opinion`), which keeps the PDDL portable.
 """
 from __future__ import annotations
 
+import contextlib
 import enum
+import tempfile
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -171,7 +173,11 @@ def solve_problem(problem: upm.Problem, engine: str, timeout_s: float | None = N
     with warnings.catch_warnings():
         # Raised when UP cannot prove support; the kinds we write are all supported.
         warnings.simplefilter("ignore", UserWarning)
-        with OneshotPlanner(name=engine, params=_engine_params(engine)) as planner:
+        # Fast Downward's driver writes its translation (output.sas) into the working directory: two
+        # planners run from one directory (two tidykb processes, a benchmark beside the tests) would read
+        # each other's. Each run gets a private one.
+        with tempfile.TemporaryDirectory(prefix="tidykb-plan-") as scratch, contextlib.chdir(scratch), \
+                OneshotPlanner(name=engine, params=_engine_params(engine)) as planner:
             up_result = planner.solve(problem, timeout=timeout_s)
     elapsed = time.perf_counter() - start
     status = _STATUS.get(up_result.status, PlanStatus.ERROR)

@@ -109,3 +109,31 @@ def test_validator_accepts_the_plan_and_rejects_a_corrupted_one(tmp_path: Path) 
     unclosed = out.result.actions[:-1]  # the door stays open: the goal is not met
     assert not validate(problem, unclosed).valid
     assert not validate(problem, [GroundAction("teleport", ("x",))]).valid
+
+
+
+
+def test_the_planner_writes_nothing_into_the_working_directory(tmp_path: Path, monkeypatch) -> None:
+    """Fast Downward's driver writes its translation (output.sas) into the working directory and reads
+    it back for the search: two planners started from one directory (two tidykb processes) would read
+    each other's task. Watched while an optimal search runs: nothing appears there."""
+    import threading
+
+    monkeypatch.chdir(tmp_path)
+    seen: set[str] = set()
+    done = threading.Event()
+
+    def watch() -> None:
+        while not done.is_set():
+            seen.update(p.name for p in tmp_path.iterdir())
+            done.wait(0.005)
+
+    watcher = threading.Thread(target=watch)
+    watcher.start()
+    try:
+        out = solve.plan_task(examples.multi_task(6), tmp_path / "plan", engine=solve.OPTIMAL)
+    finally:
+        done.set()
+        watcher.join()
+    assert out.result.solved
+    assert seen <= {"plan"}, seen

@@ -8,8 +8,13 @@ split in 3 files, a message-compressed one, an SQLite ``.db3`` one and a ROS 1 `
 turned into triples by ``build_log_graph`` (read, place, text: everything but the store write, which is
 the same for every format); the figure is the median over ``repeat`` runs of the seconds for all days,
 with CPU seconds beside it. Baseline: the same MCAP files through ``BagReader`` (rosbags), the path every
-non-MCAP format takes; ours: ``LogReader``, which ``tidykb ingest`` uses for a single ``.mcap``. Every
-format must give the same number of placed detections, or the run fails.
+compressed, SQLite or ROS 1 bag takes; ours: ``LogReader``, which ``tidykb ingest`` uses for a single
+``.mcap`` and, file after file, for a rosbag2 folder of plain MCAP files (``McapBagReader``). Every format
+must give the same number of placed detections, or the run fails.
+
+2 shared cores, 8 days (2576 detections), median of 3, wall seconds: MCAP file 0.130 (rosbags on the
+same files 0.337, x2.6); rosbag2 MCAP folder 0.165, split in 3 0.184; message-compressed 0.472; SQLite
+0.498; ROS 1 .bag 1.029.
 """
 from __future__ import annotations
 

@@ -9,9 +9,10 @@ formats are not read by hand here.
 
 :class:`BagReader` offers what ingest uses of :class:`kb.ingest.reader.LogReader` (iteration as
 :class:`LogMessage`, ``values``, ``report``, start and identity times, ``fast_cdr``), so the rest of
-ingest is one code path for every format. A single ``.mcap`` file still goes through ``LogReader``: it is
-faster (see benchmarks/ingest_formats.py) and it checks and salvages damaged files, which ``rosbags``
-does not; tests/kb/ingest/test_bags.py checks the two agree on the same file.
+ingest is one code path for every format. A single ``.mcap`` file still goes through ``LogReader``, and a
+rosbag2 folder of plain MCAP files through ``LogReader`` file after file (:class:`McapBagReader`): it is
+~2.5x faster (benchmarks/ingest_formats.py) and it checks and salvages damaged files, which ``rosbags``
+does not; tests/kb/ingest/test_bags.py checks the two agree on the same file and the same folder.
 
 Decoding: a CDR message whose definition has the standard (Humble) layout is read by the hand-written
 decoders of :mod:`kb.ingest.cdr`, like an MCAP's; any other (a ROS 1 message, another distribution's
@@ -27,7 +28,7 @@ from types import SimpleNamespace
 from typing import Any
 
 from kb.ingest import cdr, msgdefs
-from kb.ingest.reader import LogError, LogMessage, ReaderBase, ReadReport
+from kb.ingest.reader import LogError, LogMessage, LogReader, ReaderBase, ReadReport
 
 METADATA = "metadata.yaml"
 BAG_SUFFIXES = (".bag", ".db3")
@@ -220,6 +221,89 @@ class BagReader(ReaderBase):
                 return fast(data)
             return convert(deserialize(data, msgtype))
         return values
+
+
+class McapBagReader(ReaderBase):
+    """A rosbag2 folder of plain MCAP files (no file or message compression), read file after file by
+    :class:`LogReader`: the fast path, and damaged files are checked and salvaged (``recover``) as a single
+    ``.mcap`` is. Messages are numbered as :class:`BagReader` numbers them (``channel_index`` per topic
+    over the whole bag; ``channel_id`` one per topic and type), and the identity time is the metadata's,
+    so the bag is the same log whichever reader reads it."""
+
+    def __init__(self, path: str | os.PathLike[str], metadata: dict, *, recover: bool = False) -> None:
+        self.path = str(path)
+        self.recover = recover
+        self.report = ReadReport()
+        self.files = [Path(path) / Path(f).name for f in metadata["relative_file_paths"]]
+        missing = [str(f) for f in self.files if not f.is_file()]
+        if missing:
+            raise LogError(self.path, f"files that metadata.yaml lists are missing: {', '.join(missing)}")
+        start = metadata.get("starting_time", {}).get("nanoseconds_since_epoch")
+        self._identity_time = start if metadata.get("message_count") and isinstance(start, int) else None
+        self._readers: list[LogReader] = []
+        self._ids: dict[tuple[str, str], int] = {}       # (topic, type) -> the bag's channel id
+        self._local: dict[int, tuple[LogReader, int]] = {}  # the bag's channel id -> the file's reader and id
+
+    @property
+    def start_time(self) -> int | None:
+        times = [r.start_time for r in self._readers if r.start_time is not None]
+        return min(times) if times else None
+
+    @property
+    def first_time(self) -> int | None:
+        return next((r.first_time for r in self._readers if r.first_time is not None), None)
+
+    @property
+    def end_time(self) -> int | None:
+        times = [r.end_time for r in self._readers if r.end_time is not None]
+        return max(times) if times else None
+
+    @property
+    def identity_time(self) -> int | None:
+        return self._identity_time if self._identity_time is not None else self.first_time
+
+    def __iter__(self) -> Iterator[LogMessage]:
+        per_topic: dict[str, int] = {}
+        index = 0
+        for file in self.files:
+            reader = LogReader(file, recover=self.recover)
+            reader.report = self.report  # one account of what the bag kept and lost
+            self._readers.append(reader)
+            for m in reader:
+                key = (m.topic, m.type)
+                cid = self._ids.setdefault(key, len(self._ids) + 1)
+                self._local[cid] = (reader, m.channel_id)
+                channel_index = per_topic.get(m.topic, 0)
+                per_topic[m.topic] = channel_index + 1
+                yield m._replace(index=index, channel_index=channel_index, channel_id=cid)
+                index += 1
+
+    def fast_cdr(self, channel_id: int) -> bool:
+        reader, local = self._local[channel_id]
+        return reader.fast_cdr(local)
+
+    def values(self, message: LogMessage) -> Any | None:
+        reader, local = self._local[message.channel_id]
+        return reader.values(message._replace(channel_id=local))
+
+
+def open_bag(path: str | os.PathLike[str], *, recover: bool = False) -> "BagReader | McapBagReader":
+    """The reader of a bag: :class:`McapBagReader` for a rosbag2 folder of plain MCAP files (faster; see
+    benchmarks/ingest_formats.py), else :class:`BagReader` (``rosbags``)."""
+    import yaml
+
+    if is_rosbag2_folder(path):
+        try:
+            # libyaml where PyYAML has it: the pure-Python parser took half the time of a one-file bag.
+            loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+            info = yaml.load(Path(path, METADATA).read_text(), Loader=loader)["rosbag2_bagfile_information"]
+            plain = (info["storage_identifier"] == "mcap" and str(info.get("compression_mode") or "none").lower()
+                     in ("", "none") and all(str(f).endswith(".mcap") for f in info["relative_file_paths"]))
+        except (OSError, yaml.YAMLError, KeyError, TypeError, AttributeError):
+            plain = False  # rosbags reads it and says what is wrong
+        if plain:
+            return McapBagReader(path, info, recover=recover)
+    return BagReader(path, recover=recover)
 
 
 def _why(err: BaseException) -> str:

@@ -44,7 +44,7 @@ from kb.ingest import cdr
 from kb.ingest import depth as depthmod
 from kb.ingest.events import Action, Episode, LogIdentity, Placed, log_triples
 from kb.ingest.labels import LabelMap
-from kb.ingest.bags import BagReader, is_bag
+from kb.ingest.bags import BagReader, McapBagReader, is_bag, open_bag
 from kb.ingest.reader import LogError, LogReader, ReadReport
 from kb.ingest.tf_buffer import NS, TFBuffer, TransformError, yaw_of
 from kb.errors import InputError, UsageError
@@ -135,11 +135,12 @@ class LogGraph:
         return [q.triple for q in parse(self.ntriples, format=RdfFormat.N_TRIPLES)]
 
 
-def open_log(path: str | os.PathLike[str], *, recover: bool = False) -> LogReader | BagReader:
-    """The reader of a log: a single ``.mcap`` file through :class:`LogReader` (fast, checks and salvages
-    damaged files), a rosbag2 folder, ``.db3`` or ROS 1 ``.bag`` through :class:`BagReader` (``rosbags``)."""
+def open_log(path: str | os.PathLike[str], *, recover: bool = False) -> LogReader | BagReader | McapBagReader:
+    """The reader of a log: a single ``.mcap`` file, or a rosbag2 folder of plain MCAP files, through
+    :class:`LogReader` (fast, checks and salvages damaged files); any other rosbag2 folder (compressed,
+    SQLite), ``.db3`` or ROS 1 ``.bag`` through :class:`BagReader` (``rosbags``)."""
     if is_bag(path):
-        return BagReader(path, recover=recover)
+        return open_bag(path, recover=recover)
     if os.path.isdir(path):
         raise LogError(str(path), f"a folder without {'metadata.yaml'}: not a rosbag2 bag")
     return LogReader(path, recover=recover)
@@ -837,7 +838,7 @@ def log_graph(store: Store, log: str | os.PathLike[str]) -> NamedNode:
     text = str(log)
     if os.path.isfile(text) or is_bag(text):
         reader = open_log(text, recover=True)
-        if isinstance(reader, LogReader):  # its identity time is known once it has started reading
+        if not isinstance(reader, BagReader):  # its identity time is known once it has started reading
             for _ in reader:
                 break
         graph = graphs.episodic(log_identity(text, reader.identity_time).log_id)

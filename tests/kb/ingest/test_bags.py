@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from kb.ingest import build_log_graph, cdr, forget, ingest
-from kb.ingest.bags import BagReader, find_logs
+from kb.ingest import IngestOptions, build_log_graph, cdr, forget, ingest
+from kb.ingest.bags import BagReader, McapBagReader, find_logs, open_bag
 from kb.ingest.reader import LogError, LogReader
 from kb.ingest.testing import write_bag
 from kb.store import open_store
@@ -73,7 +73,8 @@ def test_a_split_bag_is_one_log_with_tf_static_from_its_first_file(sim_log, labe
     assert not [g for g in store.graphs() if "episodic" in g.value]
 
 
-def test_the_fast_mcap_reader_and_rosbags_read_the_same_values(sim_log) -> None:
+@pytest.mark.parametrize("form", ["an MCAP file", "a rosbag2 folder of 3 MCAP files"])
+def test_the_fast_mcap_reader_and_rosbags_read_the_same_values(sim_log, tmp_path, form) -> None:
     """Every message; the values ingest places detections from (TF, detections, markers, the
     camera's intrinsics) equal, whichever decoder (ours, rosbags') produced them."""
     def seen(reader) -> list:
@@ -86,7 +87,12 @@ def test_the_fast_mcap_reader_and_rosbags_read_the_same_values(sim_log) -> None:
                 value = None  # not read by ingest (joint states)
             out.append((m.topic, m.channel_index, m.log_time, value))
         return out
-    fast, slow = LogReader(sim_log), BagReader(sim_log)
+    if form == "an MCAP file":
+        fast, slow = LogReader(sim_log), BagReader(sim_log)
+    else:
+        bag = write_bag(sim_log, tmp_path / "split", split=3)
+        fast, slow = open_bag(bag), BagReader(bag)
+        assert isinstance(fast, McapBagReader)
     # rosbags yields in time order, our reader in file order: each topic's messages in the same order.
     ours, theirs = sorted(seen(fast), key=lambda m: m[:2]), sorted(seen(slow), key=lambda m: m[:2])
     assert ours == theirs and len(ours) > 100
@@ -97,9 +103,20 @@ def test_the_fast_mcap_reader_and_rosbags_read_the_same_values(sim_log) -> None:
 def test_the_folder_of_a_single_mcap_bag_ingests_as_its_file_does(sim_log, labels, tmp_path) -> None:
     bag = write_bag(sim_log, tmp_path / "single")
     (storage_file,) = bag.glob("*.mcap")
-    via_rosbags = build_log_graph(bag, labels)
-    via_fast_path = build_log_graph(storage_file, labels)
-    assert normalized(via_rosbags) == normalized(via_fast_path)
+    assert normalized(build_log_graph(bag, labels)) == normalized(build_log_graph(storage_file, labels))
+
+
+def test_a_damaged_file_of_a_split_bag_is_salvaged_with_recover(sim_log, labels, tmp_path) -> None:
+    bag = write_bag(sim_log, tmp_path / "split", split=3)
+    last = sorted(bag.glob("*.mcap"))[-1]
+    last.write_bytes(last.read_bytes()[: last.stat().st_size * 2 // 3])  # cut off, as a crash leaves it
+    with pytest.raises(LogError, match="truncated"):
+        build_log_graph(bag, labels)
+    salvaged = build_log_graph(bag, labels, IngestOptions(recover=True))
+    full = build_log_graph(sim_log, labels)
+    assert salvaged.report.data_lost and 0 < salvaged.report.placed < full.report.placed
+    assert salvaged.report.log_id == build_log_graph(write_bag(sim_log, tmp_path / "x" / "split", split=3),
+                                                     labels).report.log_id
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess:

@@ -45,7 +45,7 @@ def prepare(cache: Path, days: int, rate: float, seed: int) -> tuple[Path, dict]
     from kb.bootstrap import ensure_ontology
     from kb.ingest import ingest_many
     from kb.store import open_store
-    from reasoner.semantic_map import export_semantic_map
+    from reasoner.semantic.map import export_semantic_map
     from sim.record import record_days
 
     root = cache / f"d{days}-r{rate}-s{seed}"

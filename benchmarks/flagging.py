@@ -114,7 +114,7 @@ def recording_store(trials: list[Trial], cache: Path, log=print, pairs: list[tup
     from kb.bootstrap import ensure_ontology
     from kb.ingest import ingest
     from kb.store import open_store
-    from reasoner.semantic_map import export_semantic_map
+    from reasoner.semantic.map import export_semantic_map
     from sim.record import load_truth, record_days
 
     seed = trials[0].seed

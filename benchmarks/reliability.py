@@ -212,7 +212,7 @@ def state(location: Path, loose: tuple[NamedNode, ...] = ()) -> tuple:
 def base_store(work: Path, logs: list[Path]) -> Path:
     from kb.bootstrap import ensure_ontology
     from kb.ingest import ingest_many
-    from reasoner.semantic_map import export_semantic_map
+    from reasoner.semantic.map import export_semantic_map
 
     location = work / "base"
     store = open_store(location)

@@ -76,7 +76,7 @@ def base_store(work: Path, days: int, seed: int) -> Path:
     from kb.bootstrap import ensure_ontology
     from kb.ingest import ingest
     from kb.store import open_store
-    from reasoner.semantic_map import export_semantic_map
+    from reasoner.semantic.map import export_semantic_map
     from sim.record import record_days
 
     path = work / "base-store"
@@ -123,7 +123,7 @@ def tidy_case(work: Path, base: Path, misplacements: list[tuple[str, str]], days
     from reasoner.demo import plan_tidy
     from reasoner.placement.facts import learn_placements
     from reasoner.placement.misplaced import misplaced
-    from reasoner.task_builder import name_items
+    from reasoner.planning.task_builder import name_items
     from sim.record import record_days
 
     name = "+".join(o for o, _ in misplacements)

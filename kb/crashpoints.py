@@ -50,7 +50,7 @@ def reset() -> None:
 # The children are forked from a fork server that has imported tidykb but never opened a store: a child
 # forked from a process that has (pytest, a soak) would inherit pyoxigraph's thread pool without its
 # threads, and hang in its first bulk load.
-_PRELOAD = ["tidykb.cli", "kb.ingest", "kb.validation", "reasoner.semantic_map", "reasoner.placement.facts"]
+_PRELOAD = ["tidykb.cli", "kb.ingest", "kb.validation", "reasoner.semantic.map", "reasoner.placement.facts"]
 _context = None
 
 

@@ -39,7 +39,7 @@ def plan_tidy(store: Store, out_dir: Path, *, objects: Sequence[str] | None = No
     machine as statemachine.dot and .png in ``out_dir``."""
     from reasoner.execution.statemachine import compile_plan
     from reasoner.planning.solve import plan_task
-    from reasoner.task_builder import build_task
+    from reasoner.planning.task_builder import build_task
 
     built = build_task(store, objects=objects, truth=truth, name=name)
     if not built.task.items:
@@ -174,8 +174,8 @@ def run_demo(out_dir: Path, *, days: int = 41, seed: int = 0, store: Store | Non
     from kb.store import open_store
     from reasoner.placement.facts import learn_placements
     from reasoner.placement.misplaced import misplaced
-    from reasoner.semantic_map import export_semantic_map
-    from reasoner.task_builder import name_items
+    from reasoner.semantic.map import export_semantic_map
+    from reasoner.planning.task_builder import name_items
     from sim.record import record_days
 
     report = DemoReport()

@@ -12,7 +12,7 @@ Every edit follows the same path (``docs/ontology-editing.md``):
 A rejected edit raises :class:`kb.errors.ValidationError` (or ``UsageError`` for an unknown name or a bad
 argument, with the nearest known names) with a one-line reason, and the store is left as it was.
 
-The individuals written have the shape that :mod:`reasoner.semantic_map` writes (same IRIs, plain
+The individuals written have the shape that :mod:`reasoner.semantic.map` writes (same IRIs, plain
 ``rdfs:label``, ``xsd:double`` numbers, no ``owl:NamedIndividual`` typing); :func:`export` adds the OWL
 declarations that Protégé wants.
 """
@@ -36,7 +36,7 @@ from kb import bootstrap, graphs
 from kb.errors import TidyKBError, UsageError, ValidationError
 from kb.store import PREFIXES, Store
 from kb.vocab import ID_BASE, NAMESPACE as TIDY, tidy
-from reasoner.semantic_map import OPEN_ANGLE, door_iri, furniture_iri, region_iri
+from reasoner.semantic.map import OPEN_ANGLE, door_iri, furniture_iri, region_iri
 
 ONTOLOGY_IRI = "https://w3id.org/tidykb/ontology"
 _RDF = "http://www.w3.org/1999/02/22-rdf-syntax-ns#"
@@ -55,7 +55,7 @@ EXPORT_PREFIXES: dict[str, str] = {
 _BY_LENGTH = sorted(EXPORT_PREFIXES.items(), key=lambda item: -len(item[1]))
 
 RELATIONS = {"inside": "isInsideOf", "on_top": "isOnTopOf"}
-# As reasoner.semantic_map: a region given no class is a compartment inside, a surface area on top.
+# As reasoner.semantic.map: a region given no class is a compartment inside, a surface area on top.
 _DEFAULT_REGION_CLASS = {"inside": "Compartment", "on_top": "SurfaceArea"}
 # A bare NAME given to show / remove: furniture/NAME first (a fridge and its door often share a name).
 _LOOKUP_ORDER = ("furniture", "region", "room", "door", "spot")
@@ -190,7 +190,7 @@ class _Workspace:
         self.xsd_double = self.world._abbreviate(_XSD_DOUBLE)
         self.rdf_type = self.world._abbreviate(_RDF + "type")
         # The map's individuals are typed by their class only (no owl:NamedIndividual, as
-        # reasoner.semantic_map writes them); the declarations go to the scratch ontology, so that owlready2
+        # reasoner.semantic.map writes them); the declarations go to the scratch ontology, so that owlready2
         # and HermiT see individuals, and are never written back.
         named_individual = NamedNode(_OWL + "NamedIndividual")
         self._individual_iris = list(dict.fromkeys(
@@ -280,9 +280,9 @@ class _Workspace:
         return individual
 
     def set_double(self, individual: Any, prop: str, value: float) -> None:
-        # owlready2 writes a Python float as xsd:decimal; the shapes (and reasoner.semantic_map) use
+        # owlready2 writes a Python float as xsd:decimal; the shapes (and reasoner.semantic.map) use
         # xsd:double, so the value goes in with its datatype through owlready2's triple-level API.
-        # The lexical form is pyoxigraph's, so that a number reads exactly as reasoner.semantic_map writes it.
+        # The lexical form is pyoxigraph's, so that a number reads exactly as reasoner.semantic.map writes it.
         lexical = Literal(float(value)).value
         self.abox._set_data_triple_spod(individual.storid, self.term(prop).storid, lexical, self.xsd_double)
 
@@ -292,7 +292,7 @@ class _Workspace:
             self.set_double(individual, prop, value)
 
     def set_label(self, entity: Any, label: str | None) -> None:
-        if label:  # a plain literal, as reasoner.semantic_map writes
+        if label:  # a plain literal, as reasoner.semantic.map writes
             with self.abox:
                 entity.label = [label]
 
@@ -543,7 +543,7 @@ def set_door(store: Store, ident: str, container: str, *, is_open: bool | None =
              angle: float | None = None) -> EditResult:
     """Create or update ``tidyid:door/ID`` as the door of ``container``, with its state.
 
-    As :func:`reasoner.semantic_map.set_door_state`: an angle alone decides the state (open from
+    As :func:`reasoner.semantic.map.set_door_state`: an angle alone decides the state (open from
     ``OPEN_ANGLE``); ``open`` alone puts the door at its maximum opening angle (or ``OPEN_ANGLE``) or at 0;
     a new door with neither is closed. A door belongs to one container: set-door moves it.
     """

@@ -469,7 +469,7 @@ def _regions(store: Store, semantic_map: NamedNode) -> list[dict[str, object]]:
 
 def _spots(store: Store, places: Sequence[_Place], semantic_map: NamedNode) -> dict[str, str]:
     """A spot for each place: the spot that holds the cluster's mean, else the first spot of its region."""
-    from reasoner.containment import locate  # numpy; only when there is something to place
+    from reasoner.semantic.containment import locate  # numpy; only when there is something to place
 
     out: dict[str, str] = {}
     if not places:

@@ -155,7 +155,7 @@ def learn_placements(store: Store, *, engine: str = "fast", k: int = DEFAULT_K, 
     """
     import time
 
-    from reasoner.containment import DEFAULT_TOLERANCE
+    from reasoner.semantic.containment import DEFAULT_TOLERANCE
     from reasoner.placement.model import MIN_SAMPLES
 
     if k <= 0:

@@ -12,7 +12,7 @@ class Locator:
     read once from ``queries/map_boxes.rq``; a spot stands for the region it is in."""
 
     def __init__(self, store: Store, tolerance: float = 0.05) -> None:
-        from reasoner.containment import POINT_SPOT_HALF, Boxes
+        from reasoner.semantic.containment import POINT_SPOT_HALF, Boxes
 
         rows: dict[str, dict] = {}
         for r in select(store, "map_boxes").python_rows():

@@ -45,7 +45,7 @@ class FloorPlan:
 
     def __init__(self, store: Store) -> None:
         from kb.vocab import tidy
-        from reasoner.containment import load_boxes
+        from reasoner.semantic.containment import load_boxes
 
         self.rooms = load_boxes(store, tidy.Room)
         self.furniture = load_boxes(store, tidy.Furniture)

@@ -39,7 +39,7 @@ def _ingested_store(location: str, logs, *, learn: bool = False) -> None:
     from kb.ingest import ingest_many
     from kb.store import open_store
     from reasoner.placement.facts import learn_placements
-    from reasoner.semantic_map import export_semantic_map
+    from reasoner.semantic.map import export_semantic_map
 
     store = open_store(location)
     try:

@@ -5,7 +5,7 @@ from pathlib import Path
 
 from kb import graphs
 from kb.store import open_store
-from reasoner.semantic_map import semantic_map_triples
+from reasoner.semantic.map import semantic_map_triples
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "ontologies" / "examples" / "apartment.ttl"
 

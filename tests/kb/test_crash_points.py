@@ -19,7 +19,7 @@ from kb import crashpoints, graphs
 from kb.bootstrap import ensure_ontology
 from kb.ingest import ingest_many
 from kb.store import open_store
-from reasoner.semantic_map import export_semantic_map
+from reasoner.semantic.map import export_semantic_map
 from sim.record import record_days
 
 EXTRA_TTL = """@prefix tidy: <https://w3id.org/tidykb/ontology#> .

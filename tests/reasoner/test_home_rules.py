@@ -13,7 +13,7 @@ from kb.store import Store, open_store
 from kb.vocab import NAMESPACE, OWL, RDF, RDFS, tidy
 from reasoner import home_rules
 from reasoner import resolution as r
-from reasoner import semantic_map as sm
+from reasoner.semantic import map as sm
 from tests.reasoner.test_resolution import build, model_triples
 from tidykb.cli import main
 

@@ -17,7 +17,7 @@ from kb.queries import select
 from kb.store import Store, open_store
 from kb.vocab import RDF, XSD, individual, tidy
 from reasoner import resolution as r
-from reasoner import semantic_map as sm
+from reasoner.semantic import map as sm
 from tidykb.cli import main
 from tidykb.cli.query import shorten
 

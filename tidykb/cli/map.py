@@ -73,7 +73,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 # -- verbs ------------------------------------------------------------------------------------------------
 def run_export(args: argparse.Namespace) -> int:
-    from reasoner.semantic_map import MAP_PREFIXES, check, export_semantic_map, semantic_map_triples
+    from reasoner.semantic.map import MAP_PREFIXES, check, export_semantic_map, semantic_map_triples
 
     if args.output is None:
         if args.format:
@@ -96,7 +96,7 @@ def run_export(args: argparse.Namespace) -> int:
 
 
 def run_load(args: argparse.Namespace) -> int:
-    from reasoner.semantic_map import load_semantic_map
+    from reasoner.semantic.map import load_semantic_map
 
     if args.file == "-" and not args.format:
         raise UsageError("reading stdin (-) needs --format")
@@ -126,7 +126,7 @@ def run_regions(args: argparse.Namespace) -> int:
 
 
 def run_locate(args: argparse.Namespace) -> int:
-    from reasoner.containment import DEFAULT_TOLERANCE, locate
+    from reasoner.semantic.containment import DEFAULT_TOLERANCE, locate
 
     point = (args.x, args.y, args.z)
     if not all(math.isfinite(v) for v in point):
@@ -145,7 +145,7 @@ def run_locate(args: argparse.Namespace) -> int:
 
 
 def run_facts(args: argparse.Namespace) -> int:
-    from reasoner.containment import DEFAULT_TOLERANCE, spot_facts
+    from reasoner.semantic.containment import DEFAULT_TOLERANCE, spot_facts
 
     tolerance = DEFAULT_TOLERANCE if args.tolerance is None else args.tolerance
     with store_from(args) as store:
@@ -162,7 +162,7 @@ def run_facts(args: argparse.Namespace) -> int:
 
 
 def run_doors(args: argparse.Namespace) -> int:
-    from reasoner.semantic_map import doors
+    from reasoner.semantic.map import doors
 
     with store_from(args) as store:
         rows = doors(store)
@@ -175,7 +175,7 @@ def run_doors(args: argparse.Namespace) -> int:
 
 
 def run_set_door(args: argparse.Namespace) -> int:
-    from reasoner.semantic_map import set_door_state
+    from reasoner.semantic.map import set_door_state
 
     with store_from(args) as store:
         is_open, angle = set_door_state(store, args.door, open=args.state == "open", angle=args.angle)

@@ -26,7 +26,7 @@ from reasoner.placement.facts import MAX_PLACE_SPREAD, learn_placements
 from reasoner.placement.locator import Locator
 from reasoner.placement.misplaced import MisplacedContext, misplaced
 from reasoner.placement.places import stored_places
-from reasoner.semantic_map import export_semantic_map
+from reasoner.semantic.map import export_semantic_map
 from sim.record import record_days
 
 DAYS = 10

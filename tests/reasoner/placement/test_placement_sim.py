@@ -27,7 +27,7 @@ from reasoner.placement import evaluate
 from reasoner.placement.facts import learn_placements
 from reasoner.placement.misplaced import MisplacedContext, misplaced
 from reasoner.placement.places import stored_places
-from reasoner.semantic_map import export_semantic_map
+from reasoner.semantic.map import export_semantic_map
 from sim.record import record_days
 from sim.world import load_home
 

@@ -13,7 +13,7 @@ import pytest
 from kb import graphs
 from kb.queries import select
 from reasoner.demo import run_demo
-from reasoner.task_builder import build_task
+from reasoner.planning.task_builder import build_task
 from sim.world import load_home
 
 LEFT_OUT = [("banana_1", "sofa_seat"), ("orange_1", "sofa_seat"), ("apple_1", "coffee_table_top"),

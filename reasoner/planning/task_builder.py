@@ -140,7 +140,7 @@ def build_task(store: Store, *, objects: Sequence[str] | None = None, truth: Map
     ``at``: the time the tidy-up is done (default the patrol's own time): the objects are judged and their
     goals chosen by the placement context in force then (`placement.context`)."""
     from kb.queries import select
-    from reasoner.containment import locate, spot_facts
+    from reasoner.semantic.containment import locate, spot_facts
     from reasoner.placement.misplaced import MISPLACED_BELOW, misplaced
     from reasoner.placement.places import stored_places
     from reasoner.home_rules import ensure_rules

@@ -13,12 +13,12 @@ from kb import graphs
 from kb.store import Store, open_store
 from kb.validation import require_valid
 from kb.vocab import PROV, RDF, SOSA, XSD, individual, tidy
-from reasoner import containment as c
-from reasoner import semantic_map as sm
+from reasoner.semantic import containment as c
+from reasoner.semantic import map as sm
 from sim.world import load_home
 
 HOME = load_home()
-EXAMPLE = Path(__file__).resolve().parents[2] / "ontologies" / "examples" / "apartment.ttl"
+EXAMPLE = Path(__file__).resolve().parents[3] / "ontologies" / "examples" / "apartment.ttl"
 
 
 @pytest.fixture(scope="module")

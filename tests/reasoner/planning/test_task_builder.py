@@ -9,7 +9,7 @@ import pytest
 from kb.errors import InputError
 from reasoner.demo import plan_tidy, run_demo
 from reasoner.planning.solve import plan_task
-from reasoner.task_builder import DOCK, build_task
+from reasoner.planning.task_builder import DOCK, build_task
 
 
 @pytest.fixture(scope="module")

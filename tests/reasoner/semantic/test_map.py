@@ -13,11 +13,11 @@ from kb.queries import select
 from kb.store import Store, open_store
 from kb.validation import validate, validate_store
 from kb.vocab import RDF, XSD, tidy
-from reasoner import semantic_map as sm
-from reasoner.containment import points_in_boxes
+from reasoner.semantic import map as sm
+from reasoner.semantic.containment import points_in_boxes
 from sim.world import load_home
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 EXAMPLE = ROOT / "ontologies" / "examples" / "apartment.ttl"
 
 

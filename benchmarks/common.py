@@ -92,3 +92,22 @@ def machine_line(m: dict | None = None) -> str:
     libs = ", ".join(f"{k} {v}" for k, v in m["versions"].items())
     return (f"{m['cpu']}, {m['cores']} cores, {m['memory_gib']} GiB; {m['os']}; Python {m['python']}; {libs}; "
             f"load average {m['load_average']} at the start")
+
+
+def write_section(name: str, body: str) -> Path:
+    """Put ``body`` into ``benchmarks/results/latest.md`` as its ``name`` section (between marker comments,
+    replaced on the next run), and into ``benchmarks/results/<name>.md`` on its own."""
+    results = ROOT / "benchmarks" / "results"
+    results.mkdir(parents=True, exist_ok=True)
+    (results / f"{name}.md").write_text(body.rstrip("\n") + "\n", encoding="utf-8")
+    latest = results / "latest.md"
+    text = latest.read_text(encoding="utf-8") if latest.exists() else ""
+    begin, end = f"<!-- {name}: begin -->", f"<!-- {name}: end -->"
+    block = f"{begin}\n{body.rstrip()}\n\n{end}"
+    if begin in text and end in text:
+        text = text[:text.index(begin)] + block + text[text.index(end) + len(end):]
+    else:
+        text = text.rstrip("\n") + "\n\n" + block + "\n"
+    latest.write_text(text, encoding="utf-8")
+    return latest
+

@@ -440,24 +440,14 @@ def table(parts: list[Part]) -> str:
 
 def write_results(parts: list[Part], argv: list[str]) -> None:
     """The table as benchmarks/results/reliability.md, and as the reliability section of latest.md."""
-    from benchmarks.common import machine_line
+    from benchmarks.common import machine_line, write_section
 
-    results = ROOT / "benchmarks" / "results"
     body = (f"## Reliability soak\n\n`benchmarks/reliability.py {' '.join(argv)}` ({machine_line()}, "
             f"{time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())})\n\n{table(parts)}\n")
     for p in parts:
         for example in p.examples:
             body += f"\n- {p.name}: {example}"
-    (results / "reliability.md").write_text(body + "\n", encoding="utf-8")
-    latest = results / "latest.md"
-    text = latest.read_text(encoding="utf-8") if latest.exists() else ""
-    begin, end = "<!-- reliability: begin -->", "<!-- reliability: end -->"
-    block = f"{begin}\n{body}\n{end}"
-    if begin in text and end in text:
-        text = text[:text.index(begin)] + block + text[text.index(end) + len(end):]
-    else:
-        text = text.rstrip("\n") + "\n\n" + block + "\n"
-    latest.write_text(text, encoding="utf-8")
+    write_section("reliability", body)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -11,7 +11,7 @@ Then multi-object episodes (five objects of different shapes at once) and failur
 (missed grasps, stuck doors, a target found full) over the classes' own KB-built plans.
 
     .venv/bin/python benchmarks/tidy_all.py [--days 41] [--seed 0] [--classes cup book ...]
-        [--failure-episodes 100] [--multi 2] [--json out.json] [--markdown out.md] [--work DIR]
+        [--failure-episodes 100] [--multi 3] [--json out.json] [--markdown out.md] [--work DIR] [--results]
 
 A row per class: flagged (and p), planned, the goal region and its rank among the class's learned places
 (1 = most probable), executed, the physical checks, and the reason when not tidied. Totals; the goal is
@@ -302,6 +302,8 @@ def main() -> int:
     parser.add_argument("--work", type=Path, help="keep the logs, stores and plans here")
     parser.add_argument("--json", type=Path, help="write the result as JSON")
     parser.add_argument("--markdown", type=Path, help="write the table as Markdown")
+    parser.add_argument("--results", action="store_true",
+                        help="also write the table as the tidy_all section of benchmarks/results/latest.md")
     args = parser.parse_args()
     result = run(args.days, args.seed, args.classes, args.failure_episodes, args.multi, args.work,
                  progress=lambda line: print(line, file=sys.stderr, flush=True))
@@ -309,6 +311,10 @@ def main() -> int:
     print(text)
     if args.markdown:
         args.markdown.write_text(text)
+    if args.results:
+        from benchmarks.common import write_section
+
+        write_section("tidy_all", f"`benchmarks/tidy_all.py {' '.join(sys.argv[1:])}`\n\n{text}")
     if args.json:
         args.json.write_text(json.dumps(result, indent=1, default=str))
     t = totals(result)

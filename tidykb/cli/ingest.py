@@ -15,7 +15,7 @@ from pathlib import Path
 from kb import bootstrap
 from kb.errors import EXIT_DATA_LOST, EXIT_FAILURE, EXIT_OK, InputError, UsageError
 from kb.ingest import IngestOptions, IngestReport, LabelMap, ingest_many
-from kb.ingest.bags import find_logs
+from kb.ingest.bags import METADATA, find_logs
 from kb.ingest.profile import load_profile
 from tidykb.cli._common import store_from
 
@@ -27,8 +27,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "ingest", help=HELP, description=HELP + ". Each log is written whole or not at all; ingesting a log "
         "again replaces its graph. A damaged log is refused unless --recover, which writes what could be "
-        "read. Exit 0: all written; 3: the others written, but a log was refused or salvaged with data "
-        "lost; 1: nothing written.")
+        "read. A log with detections of which none could be placed is refused, naming why (a frame its TF "
+        "never provides, with the frames it has; labels no class has). Exit 0: all written; 3: the others "
+        "written, but a log was refused or salvaged with data lost; 1: nothing written.")
     parser.add_argument("paths", nargs="+", metavar="LOG|DIR",
                         help="logs: ROS 2 MCAP files, rosbag2 bag folders (metadata.yaml: MCAP or SQLite, split, "
                              "compressed), ROS 1 .bag files; or folders holding them")
@@ -38,8 +39,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--profile", metavar="FILE",
                         help="a robot profile (YAML, see robots/README.md): frames, detection and depth topics, "
                              "the detector's label map (numeric ids, COCO-80/91), the robot's name")
-    parser.add_argument("--map-frame", help="the fixed frame detections are placed in (map; before: the profile's)")
-    parser.add_argument("--base-frame", help="the robot's base frame (base_link; before: the profile's)")
+    parser.add_argument("--map-frame", help="the fixed frame detections are placed in (default: the profile's, else map)")
+    parser.add_argument("--base-frame", help="the robot's base frame (default: the profile's, else base_link)")
     parser.add_argument("--robot", help="robot name (default: the profile's, else the log's episode markers, "
                                         "else 'robot')")
     parser.set_defaults(func=run)
@@ -58,7 +59,7 @@ def log_files(paths: list[str]) -> list[Path]:
                                  ".mcap, .bag or .db3 files)")
             files += found
         elif path.is_file():
-            files.append(path)
+            files.append(path.parent if path.name == METADATA else path)  # a bag named by its metadata
         else:
             raise UsageError(f"{text}: no such file or folder")
     return files

@@ -139,6 +139,10 @@ def test_ingest_walks_a_folder_of_bags(sim_log, tmp_path) -> None:
     names = logs.stdout
     for name in ("split", "sqlite", "pr2.bag", "plain.mcap"):
         assert name in names, names
+    # A bag named by its folder or its metadata.yaml is the same log: its graph is replaced, not doubled.
+    again = run_cli("--store", str(store), "ingest", str(bags / "robot_a" / "split" / "metadata.yaml"))
+    assert again.returncode == 0, again.stderr
+    assert run_cli("--store", str(store), "memory", "logs", "-f", "csv").stdout == names
 
 
 def test_a_bag_whose_base_frame_tf_lacks_fails_naming_it_and_writes_nothing(sim_log, tmp_path) -> None:

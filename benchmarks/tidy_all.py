@@ -185,7 +185,10 @@ def tidy_case(work: Path, base: Path, misplacements: list[tuple[str, str]], days
                 mine = {k: v for k, v in ex.checks.items() if k.startswith(o + " ")}
                 rows[o]["executed"] = True
                 rows[o]["checks"] = "ok" if mine and all(mine.values()) else ", ".join(k for k, v in mine.items() if not v)
-                rows[o]["tidied"] = bool(mine) and all(mine.values()) and ex.succeeded
+                doors = {k: v for k, v in ex.checks.items() if not any(k.startswith(i + " ") for i in rows)}
+                # Judged from the physics state: this object at rest in its goal, every door shut again
+                # (in a multi-object run, another object given up on does not undo this one).
+                rows[o]["tidied"] = bool(mine) and all(mine.values()) and all(doors.values())
                 if not rows[o]["tidied"]:
                     rows[o]["reason"] = ex.reason or rows[o]["checks"] or ex.terminal
         return result

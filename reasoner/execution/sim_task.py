@@ -27,6 +27,8 @@ from sim.env import HomeEnv
 START = "start"
 #: Replans after the first run before giving up.
 MAX_REPLANS = 2
+#: Failed picks of one item (over every run) after which it is left where it is.
+PICK_ATTEMPTS = 3
 #: The robot's tray as a spot, for a task replanned while the robot carries an item: picking an item
 #: "from the tray" is done at once, wherever the robot is (the item is already there).
 TRAY = "tray"  # = mujoco_executor.TRAY_SPOT
@@ -118,12 +120,15 @@ def run_with_replans(env: HomeEnv, task: TidyTask, machine: StateMachine, execut
                      out_dir: Path, *, max_replans: int = MAX_REPLANS) -> tuple[list[RunResult], list[list[str]]]:
     """Run the machine; on REPLAN, build the task again from the sim as it is now (items not yet
     placed, spots found occupied, doors as they are, the item on the tray, the robot where it
-    stands), plan and run that, up to ``max_replans`` times."""
+    stands), plan and run that, up to ``max_replans`` times, and once more for each item given up on
+    (``PICK_ATTEMPTS`` failed picks): one object that cannot be picked up does not stop the others."""
     runs, plans = [run(machine, executor)], []
     candidates = _candidates(task)
     occupied: set[str] = set()
+    given_up: set[str] = set()
     shut = [d.name for d in task.doors if not d.open or d.close_after]  # to be shut at the end
-    while runs[-1].terminal is Terminal.REPLAN and len(runs) <= max_replans:
+    # Each item given up on (below) may cost one more replan: the others are still tidied.
+    while runs[-1].terminal is Terminal.REPLAN and len(runs) <= max_replans + len(given_up):
         for e in runs[-1].trace:
             # A spot found full, or that the arm could not set the item down in, is not planned again;
             # nor is one behind a door that would not open.
@@ -133,7 +138,15 @@ def run_with_replans(env: HomeEnv, task: TidyTask, machine: StateMachine, execut
                 occupied.update(s for d in task.doors if d.name == e.step.args[1] for s in d.spots)
         placed = {e.step.args[1] for r in runs for e in r.trace
                   if e.step.action == "place" and e.outcome is Outcome.SUCCEEDED}
-        todo = {k: v for k, v in candidates.items() if k not in placed}
+        # An item the robot failed to pick up in PICK_ATTEMPTS tries over the runs so far is left where
+        # it is (and reported by the physical checks), so that it does not stop the others.
+        misses: dict[str, int] = {}
+        for r in runs:
+            for e in r.trace:
+                if e.step.action == "pick" and e.outcome is not Outcome.SUCCEEDED:
+                    misses[e.step.args[1]] = misses.get(e.step.args[1], 0) + 1
+        given_up |= {item for item, n in misses.items() if n >= PICK_ATTEMPTS and item != executor.carrying}
+        todo = {k: v for k, v in candidates.items() if k not in placed and k not in given_up}
         if not todo:
             break  # nothing left to place; a door left open shows in the physical checks
         try:

@@ -103,3 +103,23 @@ def test_three_objects_of_three_classes_are_tidied_in_one_run(tmp_path) -> None:
         assert math.degrees(env.door_angle("fridge_door")) < 3
     finally:
         env.close()
+
+
+def test_an_object_that_cannot_be_picked_does_not_stop_the_others(tmp_path) -> None:
+    """Every grasp of the first object picked misses (forced perception errors): after PICK_ATTEMPTS
+    failed picks it is left where it is, and a replan tidies the other."""
+    from reasoner.execution.sim_task import PICK_ATTEMPTS
+
+    env = _env({"bottle_1": ("coffee_table_top", 0.0, -0.08), "cup_1": ("coffee_table_top", 0.25, -0.08)})
+    try:
+        task = task_from_sim(env, {"bottle_1": [("dining_table_top", 0.9)], "cup_1": [("dining_table_top", 0.9)]})
+        result = tidy_in_sim(env, task, tmp_path, forced={"grasp": PICK_ATTEMPTS})
+        picks = [e for r in result.runs for e in r.trace if e.step.action == "pick"]
+        first = picks[0].step.args[1]
+        other = ({"bottle_1", "cup_1"} - {first}).pop()
+        assert sum(e.step.args[1] == first and e.outcome is not Outcome.SUCCEEDED for e in picks) >= PICK_ATTEMPTS
+        assert checks.resting_in(env, other, env.home.region("dining_table_top")), _steps(result)
+        assert checks.in_region(env.home.region("coffee_table_top"), env.object_pose(first)[0])
+        assert result.checks[f"{other} at rest in dining_table_top"] and not result.succeeded
+    finally:
+        env.close()

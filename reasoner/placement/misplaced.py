@@ -11,8 +11,6 @@ within the same context: the breakfast cups' table is no usual place for a cup a
 """
 from __future__ import annotations
 
-import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 from datetime import datetime, timedelta
 
@@ -25,11 +23,10 @@ from reasoner.placement.patrols import find_patrol, patrols
 from reasoner.placement.places import stored_models, stored_places
 from reasoner.placement.lookalikes import MIN_LOOKALIKE, SAME_SPOT, lookalike_classes
 from reasoner.placement.samples import Detections, class_samples, detections
+from reasoner.semantic.containment import SAME_OBJECT, merge_sightings
 
 #: Below this probability a sighting is unusual for its class.
 MISPLACED_BELOW = 0.05
-#: Sightings of one class within this distance (m) in one patrol are one object.
-SAME_OBJECT = 0.15
 #: A misplaced object needs one detection at least this confident.
 MIN_CONFIDENCE = 0.55
 #: A region where memory saw a class on this many distinct days is one of its (rare) habits.
@@ -73,20 +70,6 @@ class _Sighting:
     confidence: float
     episode: str | None = None
     time: datetime | None = None
-
-
-def _merge(sightings: Sequence[_Sighting]) -> list[list[_Sighting]]:
-    """Group one patrol's sightings of a class into objects (greedy, by distance to the group's first):
-    one object is seen from several stops."""
-    groups: list[list[_Sighting]] = []
-    for s in sightings:
-        for g in groups:
-            if g[0].cls == s.cls and (s.obj == g[0].obj) and math.dist(g[0].position, s.position) < SAME_OBJECT:
-                g.append(s)
-                break
-        else:
-            groups.append([s])
-    return groups
 
 
 def _seen_as_other(group: list[_Sighting], groups: list[list[_Sighting]]) -> bool:
@@ -377,7 +360,7 @@ def misplaced(store: Store, *, below: float = MISPLACED_BELOW, patrol: str | Non
         when = at if at is not None else min((s.time for s in sightings if s.time is not None), default=None)
     in_force, usual, keys = ctx.at(when) if models is None else (models, ctx.usual, {})
     models = in_force
-    groups = _merge([s for s in sightings if s.cls in ctx.portable])
+    groups = merge_sightings([s for s in sightings if s.cls in ctx.portable])
     found = []
     for g in groups:
         if g[0].cls not in models or max(s.confidence for s in g) < min_confidence or _seen_as_other(g, groups):

@@ -17,8 +17,10 @@ on a shelf has its centre a few centimetres inside the box at best.
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import Protocol, TypeVar
 
 import numpy as np
 from pyoxigraph import NamedNode
@@ -28,6 +30,14 @@ from kb.errors import UsageError
 from kb.queries import expand_iri, select
 from kb.store import Store, to_python
 from kb.vocab import tidy
+
+class _Seen(Protocol):
+    cls: str
+    obj: str | None
+    position: tuple[float, float, float]
+
+
+S = TypeVar("S", bound=_Seen)
 
 #: Metres added to every half size in a box test.
 DEFAULT_TOLERANCE = 0.02
@@ -175,6 +185,25 @@ class Sighting:
     obj: str | None
     position: tuple[float, float, float]
     time: str
+    episode: str | None = None  # the patrol it was made on
+
+
+#: Sightings of one class within this distance (m) on one patrol are one object (seen from several stops).
+SAME_OBJECT = 0.15
+
+
+def merge_sightings(sightings: Sequence[S]) -> list[list[S]]:
+    """Group one patrol's sightings into objects (greedy, by distance to the group's first): one class,
+    the same instance when memory knows it, within ``SAME_OBJECT``."""
+    groups: list[list[S]] = []
+    for s in sightings:
+        for g in groups:
+            if g[0].cls == s.cls and s.obj == g[0].obj and math.dist(g[0].position, s.position) < SAME_OBJECT:
+                g.append(s)
+                break
+        else:
+            groups.append([s])
+    return groups
 
 
 @dataclass(frozen=True)
@@ -199,7 +228,8 @@ def latest_patrol(store: Store, *, episode: str | NamedNode | None = None) -> li
     """The detections of the latest patrol (or of ``episode``), oldest first."""
     rows = memory.ask(store, "latest_patrol_detections", episode=_iri(episode) if episode is not None else None)
     return [Sighting(str(r["detection"]), str(r["class"]), r["object"],  # type: ignore[arg-type]
-                     (float(r["x"]), float(r["y"]), float(r["z"])), str(r["time"]))  # type: ignore[arg-type]
+                     (float(r["x"]), float(r["y"]), float(r["z"])), str(r["time"]),  # type: ignore[arg-type]
+                     None if r.get("episode") is None else str(r["episode"]))
             for r in rows.python_rows()]
 
 
@@ -244,5 +274,5 @@ def _iri(term: str | NamedNode) -> str:
 
 
 __all__ = ["points_in_boxes", "Boxes", "load_boxes", "Container", "containers", "Location", "locate",
-           "Sighting", "SpotFacts", "latest_patrol", "occupants", "spot_facts", "DEFAULT_TOLERANCE",
+           "Sighting", "SpotFacts", "latest_patrol", "merge_sightings", "SAME_OBJECT", "occupants", "spot_facts", "DEFAULT_TOLERANCE",
            "POINT_SPOT_HALF"]

@@ -1,8 +1,8 @@
 """Goal poses from the KB: where each object being tidied can stand in each of its candidate regions now.
 
 Reads the semantic map's region boxes (``queries/regions.rq``), the classes' typical geometry
-(``queries/class_geometry.rq``) and the latest patrol's detections (``queries/latest_patrol_detections.rq``,
-merged per object), computes free space with ``reasoner.semantic.free_space`` and asserts the result in
+(``queries/class_geometry.rq``) and the latest patrol's detections (``containment.latest_patrol``, merged
+per object by ``containment.merge_sightings``), computes free space with ``reasoner.semantic.free_space`` and asserts the result in
 ``graphs.FREE_SPACE`` (replaced as a whole, one atomic write):
 
 * a ``tidy:FreeSpace`` per region involved: its support area, the area its objects cover, how many;
@@ -33,11 +33,10 @@ from kb import graphs
 from kb.queries import select
 from kb.store import Store
 from kb.vocab import PROV, RDF, XSD, individual, tidy
+from reasoner.semantic.containment import SAME_OBJECT, latest_patrol, merge_sightings
 from reasoner.semantic.free_space import (DEFAULT_GEOMETRY, Geometry, Obstacle, Pose, Surface, covered_area,
                                           free_pose)
 
-#: Sightings of one class closer than this (m) on one patrol are one object (seen from several stops).
-SAME_OBJECT = 0.15
 #: Earlier patrols whose objects still count as standing where they were (see ``patrol_objects``).
 HISTORY = 2
 #: An object counts as standing on a surface when its centre is within this height (m) above it.
@@ -140,22 +139,10 @@ def region_of(node: str | None, surfaces: Mapping[str, Surface], parent: Mapping
 
 def _patrol_detections(store: Store, episode: str | None) -> tuple[list[SeenObject], str | None]:
     """One patrol's detections (the latest when ``episode`` is None) merged into objects, and its IRI."""
-    from kb import memory
-
-    rows = memory.ask(store, "latest_patrol_detections",
-                      episode=NamedNode(episode) if episode else None).python_rows()
-    groups: list[list[dict]] = []
-    for r in rows:
-        p = (float(r["x"]), float(r["y"]), float(r["z"]))  # type: ignore[arg-type]
-        for g in groups:
-            if g[0]["class"] == r["class"] and math.dist(g[0]["p"], p) < SAME_OBJECT:
-                g.append({**r, "p": p})
-                break
-        else:
-            groups.append([{**r, "p": p}])
-    seen = [SeenObject(str(g[0]["class"]), tuple(np.mean([m["p"] for m in g], axis=0).tolist()),  # type: ignore[arg-type]
-                       tuple(str(m["detection"]) for m in g)) for g in groups]
-    patrol = str(rows[0]["episode"]) if rows and rows[0].get("episode") else episode
+    sightings = latest_patrol(store, episode=episode)
+    seen = [SeenObject(g[0].cls, tuple(np.mean([s.position for s in g], axis=0).tolist()),  # type: ignore[arg-type]
+                       tuple(s.detection for s in g)) for g in merge_sightings(sightings)]
+    patrol = sightings[0].episode if sightings and sightings[0].episode else episode
     return seen, patrol
 
 
@@ -287,4 +274,4 @@ def assert_plan(store: Store, plan: GoalPlan) -> int:
 
 __all__ = ["SeenObject", "PlaceRequest", "ItemRequest", "GoalCandidate", "GoalPlan", "class_geometry",
            "geometry_of", "region_surfaces", "region_of", "patrol_objects", "cluster_spread", "reserve",
-           "plan_triples", "assert_plan", "SAME_OBJECT", "SPREAD_SIGMAS", "MIN_SPREAD"]
+           "plan_triples", "assert_plan", "SPREAD_SIGMAS", "MIN_SPREAD"]

@@ -39,7 +39,7 @@ from reasoner.execution import checks, grasps
 from reasoner.execution.action_log import ActionLog
 from reasoner.execution.free_place import DROP, GeometryMap, free_place_pose, geometry_of, object_yaw
 from reasoner.execution.handling import Hand
-from reasoner.execution.motions import actuation, arm, base, doors, grasping, kinematics
+from reasoner.execution.motions import actuation, arm, base, doors, grasping, kinematics, stance
 from reasoner.execution.statemachine import Outcome
 from sim import robot as robot_model
 from sim.env import HomeEnv
@@ -52,12 +52,24 @@ MISS_OFFSET = 0.13
 STUCK_FRICTION = 200.0
 #: A door counts as opened when it swung at least this far (rad).
 OPENED = math.radians(60)
+#: Pulls on a door's handle to open it (each from the stance for the angle it is at).
+OPEN_PULLS = 3
 #: Room (m) the arm needs between the shoulder and an open door, to change poses out to the side.
 WORK_ROOM = 0.45
-#: Above this door angle (rad) the robot closes a door by its free edge, not its handle.
+#: Above this door angle (rad) the robot closes a door by its free edge, not its handle, down to
+#: ``EDGE_HANDOVER``.
 EDGE_GRIP = math.radians(45)
-#: The base is "at" a furniture location within this distance of its approach pose (m).
-AT_LOCATION = 1.0
+EDGE_HANDOVER = math.radians(30)
+#: The base is "at" a furniture location within this distance of its approach pose (m: a door's
+#: stances are up to 1.1 m from it), or with its rim within ``AT_FURNITURE`` of the furniture's
+#: footprint (at a stance on another side of it).
+AT_LOCATION = 1.5
+AT_FURNITURE = 0.5
+#: How much farther than a grasp point (m) the arm must still reach at a stance: the hand stops a
+#: little short of a target at the edge of its range.
+REACH_MARGIN = 0.03
+#: A point at most this far (m) to a side of the work pose is worked at from there.
+AHEAD = 0.2
 
 
 def _logged(method: Callable[..., Outcome]) -> Callable[..., Outcome]:
@@ -117,7 +129,63 @@ class MujocoExecutor:
         if goal is None:
             return True  # the start, or a place without a pose: wherever the robot is
         x, y, _ = self.env.base_pose()
-        return math.hypot(x - goal[0], y - goal[1]) < AT_LOCATION
+        if math.hypot(x - goal[0], y - goal[1]) < AT_LOCATION:
+            return True
+        f = self.home.furniture_by_id(location)
+        rim = base.Footprint((f.pose[0], f.pose[1]), f.pose[2], (f.size[0] / 2, f.size[1] / 2)).distance(x, y)
+        return rim - robot_model.BASE_RADIUS < AT_FURNITURE
+
+    def _reaches(self, pose, point, grasp: grasps.Grasp) -> bool:
+        """From base pose ``pose`` the arm brings the grasp site to ``point`` with ``grasp`` the way
+        it comes in (from straight above, or level from the side), with ``REACH_MARGIN`` to spare."""
+        point = np.asarray(point, dtype=float)
+        sx, sy, _ = kinematics.base_point(pose, kinematics.SHOULDER[0], 0.0, 0.0)
+        out = point[:2] - (sx, sy)
+        farther = point + np.append(REACH_MARGIN * out / (np.linalg.norm(out) or 1.0), 0.0)
+        if grasp.top:
+            legs = [point + (0.0, 0.0, grasping.TOP_RISE), point, farther]
+        else:
+            legs = [kinematics.side_approach_from(pose, point, 0.1, 0.1),
+                    kinematics.side_approach_from(pose, point, 0.08, 0.0), point, farther]
+        pitch = math.pi / 2 if grasp.top else 0.0
+        return all(kinematics.solve_level(pose, p, pitch=pitch) is not None for p in legs)
+
+    def _stance_for(self, location: str, spot: str, centre, choose: Callable[[tuple], grasps.Grasp], lift: float = 0.0):
+        """The base pose at ``location`` to hold an object centred at ``centre`` from (the grasp
+        site ``lift`` higher than the grasp holds it), and the grasp to use there (``choose(pose)``):
+        the work pose when the arm reaches it from there, else the first stance around the furniture
+        (``stance.stances``) that it does; None when none does."""
+        work = self._work_pose(location)
+        if work is None:
+            work = self.env.base_pose()
+            return work, choose(work)
+        # The work pose first when the point is about straight ahead of it (it also keeps the arm
+        # clear of an open door); the hand reaching far out to a side misses more often.
+        ahead = [work] if abs(kinematics.to_base(work, centre)[1]) <= AHEAD else []
+        candidates = ahead + stance.stances(self.env, self.home.region(spot), centre, near=self.env.base_pose())
+        for pose in candidates:
+            grasp = choose(pose)
+            if self._reaches(pose, np.asarray(centre) + (0.0, 0.0, grasp.hold + lift), grasp):
+                return pose, grasp
+        return None
+
+    def _carrying_drive(self) -> dict[str, float]:
+        """How the base drives with the item on the tray (``base.drive_to``'s options): gently, and
+        with the room the item needs where it sticks out beyond the base's rim as it lies there."""
+        if self.carrying is None:
+            return {}
+        shape, size, grasp = self.hand.shape(self.carrying)
+        length, width, _ = grasps.footprint(shape, size)
+        _, across, depth = grasping.tray_lie(length, width) if grasp.top else (0.0, width, length)
+        corner = math.hypot(grasping.TRAY[0] + depth / 2, across / 2)
+        return {"overhang": max(corner - robot_model.BASE_RADIUS, 0.0), "accel": base.CARRY_ACCEL}
+
+    def _drive_to_stance(self, pose) -> bool:
+        x, y, yaw = self.env.base_pose()
+        if math.hypot(x - pose[0], y - pose[1]) < 0.03 and abs(math.remainder(yaw - pose[2], 2 * math.pi)) < 0.05:
+            return True
+        arm.tuck(self.env)
+        return base.drive_to(self.env, pose, **self._carrying_drive())
 
     def _work_pose(self, location: str) -> tuple[float, float, float] | None:
         """The location's approach pose, slid sideways (up to 16 cm) away from a door opened beside
@@ -126,7 +194,7 @@ class MujocoExecutor:
         goal = self._approach(location)
         if goal is None:
             return None
-        doors = [o for o in base.footprints(self.env)[len(self.home.furniture):]]
+        doors = base.door_panels(self.env)
         if not doors:
             return goal
 
@@ -137,18 +205,6 @@ class MujocoExecutor:
                           for off in (0.08, -0.08, 0.16, -0.16)]
         roomy = [p for p in poses if room(p) >= WORK_ROOM]
         return roomy[0] if roomy else max(poses, key=room)
-
-    def _to_work_pose(self, location: str) -> bool:
-        """From anywhere at a location (a door stance, say) to its work pose, where the regions are
-        within reach."""
-        goal = self._work_pose(location)
-        if goal is None:
-            return True
-        x, y, yaw = self.env.base_pose()
-        if math.hypot(x - goal[0], y - goal[1]) < 0.03 and abs(math.remainder(yaw - goal[2], 2 * math.pi)) < 0.05:
-            return True
-        arm.tuck(self.env)
-        return base.drive_to(self.env, goal)
 
     def _fail(self, outcome: Outcome, note: str) -> Outcome:
         self._note = note
@@ -171,7 +227,7 @@ class MujocoExecutor:
         if goal is None:
             return self._fail(Outcome.PRECONDITION_FAILED, f"no base pose for {target}")
         arm.tuck(self.env)
-        if not base.drive_to(self.env, goal):
+        if not base.drive_to(self.env, goal, **self._carrying_drive()):
             return self._fail(Outcome.EXECUTION_FAILED, f"base did not reach {target}: {self.env.base_pose()}")
         return Outcome.SUCCEEDED
 
@@ -198,12 +254,18 @@ class MujocoExecutor:
         carry, why = grasps.can_carry(shape, size, self.home.object(item).kind.mass)
         if not carry:
             return self._fail(Outcome.PRECONDITION_FAILED, f"cannot carry {item}: {why}")
-        if not self._to_work_pose(location):
-            return self._fail(Outcome.EXECUTION_FAILED, f"base did not reach the work pose at {location} (at {np.round(env.base_pose(), 2)})")
-        work = env.base_pose()
         seen = self._perceive(item)
-        facing = kinematics.heading_to(work, seen) - object_yaw(env, item)
-        grasp = self.hand.grasps[item] = grasps.choose_grasp(shape, size, facing)
+        yaw = object_yaw(env, item)
+
+        def choose(pose) -> grasps.Grasp:  # the grasp for how the object faces the arm from ``pose``
+            return grasps.choose_grasp(shape, size, kinematics.heading_to(pose, seen) - yaw)
+        found = self._stance_for(location, spot, seen, choose)
+        if found is None:
+            return self._fail(Outcome.PRECONDITION_FAILED, f"{item} is out of the arm's reach from every side of {location}")
+        if not self._drive_to_stance(found[0]):
+            return self._fail(Outcome.EXECUTION_FAILED, f"base did not reach the stance at {location} (at {np.round(env.base_pose(), 2)})")
+        work = env.base_pose()
+        grasp = self.hand.grasps[item] = choose(work)
         seen = seen + np.array([0.0, 0.0, grasp.hold])
         if not self.hand.take(item, seen, shape, size, grasp):
             self.hand.let_go(grasp)
@@ -247,7 +309,11 @@ class MujocoExecutor:
             seen = checks.objects_in(env, region, exclude=(item,))
             return self._fail(Outcome.PRECONDITION_FAILED, f"{spot} occupied (no room left beside {', '.join(seen)})")
         target = (pose.x, pose.y, pose.z + grasp.hold + DROP)
-        work = self.hand.place_work_pose(self._work_pose(location) or env.base_pose(), region, target, grasp)
+        if region.relation == "inside":  # into a cabinet level: straight in through its front
+            work = self.hand.place_work_pose(self._work_pose(location) or env.base_pose(), region, target, grasp)
+        else:  # onto an open surface: from whichever side of the furniture reaches the free place
+            found = self._stance_for(location, spot, (pose.x, pose.y, pose.z), lambda _pose: grasp, lift=DROP)
+            work = found[0] if found else self._work_pose(location) or env.base_pose()
         if kinematics.solve_level(work, target, pitch=math.pi / 2 if grasp.top else 0.0) is None:
             return self._fail(Outcome.PRECONDITION_FAILED, f"{spot}: the free place for {item} is out of the arm's "
                               f"reach with a {grasp.kind.value} grasp")
@@ -256,11 +322,14 @@ class MujocoExecutor:
         # it goes in before the spot, drive in with the arm held still, set it down, back out.
         standoff = self.hand.standoff(work)
         arm.tuck(env)
-        if not base.drive_to(env, standoff):
+        if not base.drive_to(env, standoff, **self._carrying_drive()):
             return self._fail(Outcome.EXECUTION_FAILED, f"base did not reach the stand-off pose at {location}")
         tray_pos, _ = env.object_pose(item)
         if not self.hand.take(item, tray_pos + np.array([0.0, 0.0, grasp.hold]), shape, size, grasp):
             self.hand.let_go(grasp)
+            env.settle(0.3)
+            if not grasping.on_tray(env, item, h):  # knocked off the tray: no longer carried
+                self.carrying = None
             return self._fail(Outcome.EXECUTION_FAILED, f"could not take {item} from the tray")
         ok = self.hand.set_down(item, target, pose.yaw, grasp, region, work, standoff)
         if not ok:  # put it back on the tray so the robot still carries it
@@ -272,6 +341,9 @@ class MujocoExecutor:
                     grasping.put_down(env, self.hand.tray_target(shape, size, grasp)[0], opening=grasp.opening)
             actuation.gripper(env, robot_model.GRIPPER_OPEN, 0.1)
             arm.tuck(env)
+            env.settle(0.3)
+            if not grasping.on_tray(env, item, h):  # it fell on the way back: no longer carried
+                self.carrying = None
             return self._fail(Outcome.EXECUTION_FAILED, f"cannot reach {spot}")
         self.carrying = None
         actuation.gripper(env, robot_model.GRIPPER_OPEN, 0.1)
@@ -288,11 +360,11 @@ class MujocoExecutor:
         self._note = f"{grasp.kind.value} grasp, yaw {math.degrees(object_yaw(env, item)):.0f} deg"
         return Outcome.SUCCEEDED
 
-    def _grip_from_outside(self, geo):
-        """Drive to the door's outer stance (outside its swing) and grip the handle: the grip, or the
-        failure outcome (open, close and regrasp_handle all start this way)."""
+    def _grip_from_outside(self, geo, stance_pose=None):
+        """Drive to the door's outer stance (outside its swing; ``stance_pose`` if given) and grip the
+        handle: the grip, or the failure outcome (open, close and regrasp_handle all start this way)."""
         arm.tuck(self.env)
-        if not base.drive_to(self.env, geo.outside):
+        if not base.drive_to(self.env, stance_pose or geo.outside, **self._carrying_drive()):
             return self._fail(Outcome.EXECUTION_FAILED, "cannot reach the door stance")
         grip = doors.grip_handle(self.env, geo)
         if grip is None:
@@ -311,30 +383,32 @@ class MujocoExecutor:
         if env.door_angle(door) > OPENED:
             return Outcome.SUCCEEDED
         geo = self._door(door)
-        grip = self._grip_from_outside(geo)
-        if isinstance(grip, Outcome):
-            return grip
         dof = env.model.jnt_dofadr[env.model.joint(geo.door.joint).id]
         friction = float(env.model.dof_frictionloss[dof])
         stuck = self._inject("door", self.door_stuck_rate)
-        if stuck:
-            env.model.dof_frictionloss[dof] = STUCK_FRICTION
-        try:
-            angle = doors.sweep_door(env, geo, grip, doors.DOOR_OPEN)
-        finally:
-            env.model.dof_frictionloss[dof] = friction
-        if angle < OPENED:
+        # Pulled by its handle from a stance outside its swing, as far as the arm follows the handle
+        # clear of the panel; a door that the room lets be opened only partway from one stance (a
+        # cupboard beside a wall) is pulled on from the stance for the angle it got to.
+        for pull in range(OPEN_PULLS):
+            start = env.door_angle(door)
+            grip = self._grip_from_outside(geo, doors.stance_to_open(env, geo, start) if pull else None)
+            if isinstance(grip, Outcome):
+                return grip
+            if stuck:
+                env.model.dof_frictionloss[dof] = STUCK_FRICTION
+            try:
+                angle = doors.sweep_door(env, geo, grip, doors.DOOR_OPEN)
+            finally:
+                env.model.dof_frictionloss[dof] = friction
+            # The hinge's hold-open friction keeps the door where the hand leaves it.
             doors.let_go(env, grip)
             env.settle(0.5)
             arm.tuck(env)
-            return self._fail(Outcome.EXECUTION_FAILED, f"door did not open (angle {math.degrees(angle):.0f} deg)")
-        # The hinge's hold-open friction keeps the door where the hand leaves it.
-        doors.let_go(env, grip)
-        arm.tuck(env)
-        env.settle(0.5)
+            if angle >= OPENED or angle < start + math.radians(5):
+                break
         angle = env.door_angle(door)
         if angle < OPENED:
-            return self._fail(Outcome.POSTCONDITION_FAILED, f"door swung back (angle {math.degrees(angle):.0f} deg)")
+            return self._fail(Outcome.EXECUTION_FAILED, f"door did not open (angle {math.degrees(angle):.0f} deg)")
         return Outcome.SUCCEEDED
 
     @_logged
@@ -353,21 +427,31 @@ class MujocoExecutor:
         if not self._at(location) or env.held is not None:
             return self._fail(Outcome.PRECONDITION_FAILED, f"not at {location} or hand full")
         geo = self._door(door)
-        if env.door_angle(door) > checks.DOOR_SHUT:
-            # From the outer stance: a wide-open door's handle faces away, so the hand pinches its free
-            # edge instead; a door open a little is pulled shut by its handle.
+        # From a stance outside its swing: a wide-open door's handle faces away, so the hand pushes
+        # it by its free edge (beside a wall to ``EDGE_HANDOVER``), then pulls it shut by its handle.
+        # The first push is from the stance it was opened from.
+        for pushes in range(OPEN_PULLS):
+            start = env.door_angle(door)
+            if start <= checks.DOOR_SHUT:
+                break
+            by_edge = start > EDGE_GRIP
             arm.tuck(env)
-            if not base.drive_to(env, geo.outside):
+            stance_pose = doors.stance_to_close(env, geo, start, by_edge) if pushes else geo.outside
+            if not base.drive_to(env, stance_pose, **self._carrying_drive()):
                 return self._fail(Outcome.EXECUTION_FAILED, "cannot reach the door stance")
-            by_edge = env.door_angle(door) > EDGE_GRIP
             grip = doors.grip_edge(env, geo) if by_edge else doors.grip_handle(env, geo)
             if grip is None:
                 arm.tuck(env)
                 return self._fail(Outcome.EXECUTION_FAILED, f"{'door edge' if by_edge else 'handle'} out of reach")
-            doors.sweep_door(env, geo, grip, 0.0, by_edge=by_edge)
+            # Beside a wall, by the edge only part of the way: pinched all the way shut, the fingers
+            # would end up in the gap between the door and the wall.
+            handover = EDGE_HANDOVER if by_edge and doors.edge_closes_by_a_wall(env, geo) else 0.0
+            doors.sweep_door(env, geo, grip, handover, by_edge=by_edge)
             doors.let_go(env, grip)
             arm.tuck(env)
             env.settle(0.5)
+            if env.door_angle(door) > start - math.radians(5) and pushes:
+                break  # no headway from the stance chosen for this angle either
         if not checks.door_shut(env, door):
             return self._fail(Outcome.POSTCONDITION_FAILED,
                               f"door not shut (angle {math.degrees(env.door_angle(door)):.1f} deg)")

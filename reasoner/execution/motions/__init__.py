@@ -16,6 +16,6 @@ hand is free for doors while it carries. The hand stays level whenever it holds 
 (``kinematics.solve_level``), so a bottle stays upright.
 
 Modules: ``kinematics`` (closed-form level-hand IK, frames), ``actuation`` (actuator targets and
-stepping), ``base`` (footprints, routes, driving), ``arm`` (reaching, tucking), ``grasping`` (holding,
+stepping), ``base`` (footprints, routes, driving), ``stance`` (where the base stands to work at a point), ``arm`` (reaching, tucking), ``grasping`` (holding,
 the tray), ``doors`` (handles, sweeping a door about its hinge).
 """

@@ -11,8 +11,9 @@ import numpy as np
 
 from reasoner.execution.motions.actuation import ARM_AND_TORSO, actuator, gripper, seconds, step
 from reasoner.execution.motions.arm import reach
-from reasoner.execution.motions.base import free_at
-from reasoner.execution.motions.kinematics import SHOULDER, Pose, base_point, solve_level
+from reasoner.execution.motions.base import Footprint, free_at
+from reasoner.execution.motions.kinematics import (SHOULDER, Pose, arm_on_floor, base_point, segment_distance,
+                                                   solve_level)
 from reasoner.execution.motions.grasping import GRASP_TOLERANCE
 from sim import robot
 from sim.env import HomeEnv
@@ -20,6 +21,10 @@ from sim.world import Door
 
 #: Door opening: the angle swept to (the farthest the arm follows the handle from the door stance).
 DOOR_OPEN = math.radians(95)
+#: Opened farther than this (rad), a door's handle faces away from the robot at its stance.
+WIDE_OPEN = math.radians(45)
+#: Room (m) the fingers need beside a door's free edge to pinch it shut.
+FINGER_ROOM = 0.1
 #: Doors are worked with the torso all the way up: with the shoulder high the elbow stays well above
 #: an object standing on the tray while the hand pulls the handle in towards the base.
 DOOR_TORSO = 0.4
@@ -151,42 +156,124 @@ def door_geometry(env: HomeEnv, door_id: str) -> DoorGeometry:
                        outside=stance(-0.8, -1.0, 0.6), inside=stance(-0.5, -0.447, 1.0),
                        edge_local=edge_local, edge_radius=math.hypot(ex, ey),
                        edge_offset=math.remainder(math.atan2(ey, ex) - (yaw + math.pi), 2 * math.pi))
-    return dataclasses.replace(geo, outside=_outside_stance(env, stance, scale, furniture.size[0], radius,
-                                                            geo.handle_at))
+    return dataclasses.replace(geo, outside=stance_to_open(env, geo, 0.0))
 
 
-#: The farthest (m) the outer stance may be from the shut door's handle: the arm's reach, less a margin.
+#: The farthest (m) the outer stance may be from the handle: the arm's reach, less a margin.
 HANDLE_REACH = 1.1
+#: How near (m) the upper arm and the forearm may come to the door panel (seen from above) while
+#: the hand pulls its handle: an elbow folded past the hand ends up behind the turning panel, which
+#: then pushes the arm and slips the grip.
+UPPER_ARM_CLEARANCE, FOREARM_CLEARANCE = 0.06, 0.0
+#: The stance search (hinge frame, m and rad): where the base may stand, and how it may be turned.
+_STANCE_U, _STANCE_V = np.arange(-1.2, -0.3, 0.05), np.arange(-1.5, -0.7, 0.05)
+_STANCE_TURNS = (0.6, 0.9, 0.3, 1.2, 0.0)  # the measured stance's first
+_STANCE_STEP = math.radians(5.0)
+#: Clearance (m) of the base at a door stance from walls and furniture (its bumper is 5 mm wider than
+#: ``BASE_RADIUS``; a base touching a wall turns when it drives off).
+STANCE_MARGIN = 0.03
+#: The most (rad) any joint may turn while the handle goes ``_STANCE_STEP`` round its arc: more is a
+#: jump between the arm's solutions (elbow high or low), which would tear the hand off the handle.
+MAX_JOINT_STEP = 0.6
+_stances: dict[tuple, Pose] = {}
 
 
-def _outside_stance(env: HomeEnv, stance, scale: float, width: float, radius: float,
-                    handle_at: Callable[[float], tuple[float, float, float]]) -> Pose:
-    """The stance outside the door's sweep to open and close it from: the fridge's, scaled with the
-    door, or where the room or furniture leaves no space for the base there (a cupboard beside a wall),
-    the free one outside the sweep from which the hand follows the handle farthest round its arc
-    (the nearest to the fridge's of those)."""
-    ideal = stance(-0.8, -1.0, 0.6)
-    if free_at(env, ideal[0], ideal[1], 0.02):
-        return ideal
-    best, best_key = ideal, (-1.0, 0.0)
-    for u in np.arange(-1.2, -0.3, 0.05):
-        for v in np.arange(-1.5, -0.7, 0.05):
+def clear_of_panel(geo: DoorGeometry, base: Pose, angle: float) -> Callable[[Sequence[float]], bool]:
+    """``solve_level``'s ``accept`` for pulling the handle with the door at ``angle``: the arm of
+    joints q at base pose ``base`` keeps clear of the panel (seen from above: a door panel is as
+    tall as the arm is high)."""
+    panel = (geo.hinge, geo.edge_at(angle)[:2])
+
+    def accept(q: Sequence[float]) -> bool:
+        shoulder, elbow, wrist = arm_on_floor(base, q)
+        return (segment_distance(shoulder, elbow, *panel) >= UPPER_ARM_CLEARANCE
+                and segment_distance(elbow, wrist, *panel) >= FOREARM_CLEARANCE)
+    return accept
+
+
+def edge_closes_by_a_wall(env: HomeEnv, geo: DoorGeometry) -> bool:
+    """The door's free edge shuts within ``FINGER_ROOM`` of a wall or other furniture: fingers
+    pinching it all the way shut would be trapped in the gap."""
+    x, y, _ = geo.edge_at(0.0)
+    W, D = env.home.room_size
+    others = [Footprint((f.pose[0], f.pose[1]), f.pose[2], (f.size[0] / 2, f.size[1] / 2))
+              for f in env.home.furniture if f.id != geo.door.furniture]
+    return min([x, y, W - x, D - y] + [o.distance(x, y) for o in others]) < FINGER_ROOM
+
+
+def swept_from(geo: DoorGeometry, pose: Pose, start: float, to: float = DOOR_OPEN, by_edge: bool = False) -> float:
+    """How far (rad) the hand follows the handle (or the free edge) round from ``start`` towards
+    ``to`` with the base at ``pose``, the torso at ``DOOR_TORSO`` and the arm clear of the panel all
+    the way."""
+    point_at = geo.edge_at if by_edge else geo.handle_at
+    reached, near = start, None
+    step = _STANCE_STEP if to >= start else -_STANCE_STEP
+    for angle in np.arange(start, to + step / 2, step):
+        q = solve_level(pose, point_at(float(angle)), near, torso=DOOR_TORSO,
+                        accept=clear_of_panel(geo, pose, float(angle)))
+        if q is None or _jump(q, near, step):
+            break
+        reached, near = float(angle), q
+    return reached
+
+
+def _jump(q: Sequence[float], near: Sequence[float] | None, step: float) -> bool:
+    """From joints ``near`` to ``q`` for the handle ``step`` (rad) round: a jump to another branch of
+    the arm's solutions (the hand would leave the handle on the way), not a step along one."""
+    return near is not None and float(np.max(np.abs(np.subtract(q, near)))) > MAX_JOINT_STEP * max(abs(step) / _STANCE_STEP, 1.0)
+
+
+def stance_to_open(env: HomeEnv, geo: DoorGeometry, start: float) -> Pose:
+    """Where the base stands, outside the door's sweep, to pull its handle open from ``start`` (rad):
+    the free pose from which the hand follows the handle farthest round its arc with the arm clear of
+    the panel, the nearest the fridge's measured stance (scaled with the door) of those. A cupboard
+    beside a wall may be opened only partway from one stance; the next pull starts from another."""
+    return _door_stance(env, geo, start, DOOR_OPEN, by_edge=False)
+
+
+def stance_to_close(env: HomeEnv, geo: DoorGeometry, start: float, by_edge: bool) -> Pose:
+    """Where the base stands to push the door shut from ``start`` (rad) by its free edge (or pull it
+    by its handle): as ``stance_to_open``, the hand following it towards shut."""
+    return _door_stance(env, geo, start, 0.0, by_edge=by_edge)
+
+
+def _door_stance(env: HomeEnv, geo: DoorGeometry, start: float, to: float, by_edge: bool) -> Pose:
+    width = env.home.furniture_by_id(geo.door.furniture).size[0]
+    # Every door's angle is in the key: an open door is an obstacle for the base (this one too).
+    doors_now = tuple(round(env.door_angle(d.id), 1) for d in env.home.doors)
+    layout = tuple((f.id, f.pose, f.size) for f in env.home.furniture)  # the same in every HomeEnv of a home
+    key = (layout, geo.door.id, round(start / _STANCE_STEP), to, by_edge, doors_now)
+    if key in _stances:
+        return _stances[key]
+    scale = width / 0.7
+    c, s = math.cos(geo.base_yaw), math.sin(geo.base_yaw)
+    hx, hy = geo.hinge
+    ideal = (hx + c * -0.8 * scale + s * 1.0 * scale, hy + s * -0.8 * scale - c * 1.0 * scale, geo.base_yaw + 0.6)
+    point = (geo.edge_at if by_edge else geo.handle_at)(start)
+
+    def rank(pose: Pose, turn: int) -> tuple[float, ...]:
+        # The farther round, the better; then turned as the measured stance is (an arm reaching for
+        # the handle across the base from another turn can sweep the tray); then nearer that stance.
+        return (abs(swept_from(geo, pose, start, to, by_edge) - start), -turn,
+                -math.hypot(pose[0] - ideal[0], pose[1] - ideal[1]))
+    best, best_key = ideal, (-1.0, 0.0, 0.0)
+    if free_at(env, ideal[0], ideal[1], STANCE_MARGIN):
+        best_key = rank(ideal, 0)
+        if best_key[0] >= abs(to - start) - _STANCE_STEP - 1e-6:  # the measured stance goes (about) all the way
+            _stances[key] = ideal
+            return ideal
+    for u in _STANCE_U:
+        for v in _STANCE_V:
+            x, y = hx + c * u - s * v, hy + s * u + c * v
             out = math.hypot(u, v) >= width + robot.BASE_RADIUS + 0.01  # the free edge passes clear
-            near = math.hypot(u + radius, v) <= HANDLE_REACH  # the shut handle at (-radius, 0)
-            if not (out and near):
+            if not (out and math.hypot(x - point[0], y - point[1]) <= HANDLE_REACH and free_at(env, x, y, STANCE_MARGIN)):
                 continue
-            for turn in (0.6, 0.9, 0.3):
-                pose = stance(u / scale, v / scale, turn)
-                if not free_at(env, pose[0], pose[1], 0.005):
-                    break
-                swept = 0.0
-                for angle in np.radians(np.arange(0.0, 100.0, 5.0)):
-                    if solve_level(pose, handle_at(float(angle)), torso=DOOR_TORSO) is None:
-                        break
-                    swept = float(angle)
-                key = (swept, -math.hypot(pose[0] - ideal[0], pose[1] - ideal[1]))
-                if key > best_key:
-                    best, best_key = pose, key
+            for k, turn in enumerate(_STANCE_TURNS):
+                pose = (x, y, geo.base_yaw + turn)
+                r = rank(pose, k)
+                if r > best_key:
+                    best, best_key = pose, r
+    _stances[key] = best
     return best
 
 
@@ -197,7 +284,7 @@ def grip_handle(env: HomeEnv, geo: DoorGeometry) -> HandleGrip | None:
     facing = _door_facing(env, geo.door)
     pre = handle + 0.08 * np.array([math.cos(facing), math.sin(facing), 0.0])
     gripper(env, robot.GRIPPER_OPEN, 0.1)
-    if env.door_angle(geo.door.id) > math.radians(45):
+    if env.door_angle(geo.door.id) > WIDE_OPEN:
         # Opened wide, the handle faces away from the robot: come round the door's free edge.
         edge = geo.base_yaw + math.pi + env.door_angle(geo.door.id)
         reach(env, pre + 0.15 * np.array([math.cos(edge), math.sin(edge), 0.0]), 0.7, torso=DOOR_TORSO)
@@ -244,9 +331,14 @@ def sweep_door(env: HomeEnv, geo: DoorGeometry, grip: HandleGrip, to_angle: floa
     near = [env.data.ctrl[a] for a in acts]
     plan = []
     for i in range(1, n + 1):
-        q = solve_level(env.base_pose(), point_at(start + (to_angle - start) * i / n), near,
-                        torso=None if by_edge else DOOR_TORSO)
-        if q is None:
+        angle = start + (to_angle - start) * i / n
+        # The arm keeps clear of the panel it moves.
+        q = solve_level(env.base_pose(), point_at(angle), near, torso=None if by_edge else DOOR_TORSO,
+                        accept=clear_of_panel(geo, env.base_pose(), angle))
+        if q is None or _jump(q, near, math.radians(step_deg)):
+            # Cut short: stop a little before the last point the arm gets to clear of the panel (the
+            # model of the arm is a line; the links have a thickness).
+            del plan[max(len(plan) - int(round(math.degrees(_STANCE_STEP) / step_deg)), 0):]
             break
         plan.append(q)
         near = q
@@ -289,8 +381,12 @@ def let_go(env: HomeEnv, grip: HandleGrip) -> None:
         grip.restore()
         return
     facing = _door_facing(env, door)
-    edge = env.home.furniture_by_id(door.furniture).pose[2] + math.pi + env.door_angle(door.id)
+    angle = env.door_angle(door.id)
+    edge = env.home.furniture_by_id(door.furniture).pose[2] + math.pi + angle
     off = env.door_handle_pose(door.id) + 0.06 * np.array([math.cos(facing), math.sin(facing), 0.0])
-    for point in (off, off + 0.15 * np.array([math.cos(edge), math.sin(edge), 0.0])):
+    points = [off]
+    if angle > WIDE_OPEN:  # the handle faces away: round the free edge (shut, that is into the wall beside)
+        points.append(off + 0.15 * np.array([math.cos(edge), math.sin(edge), 0.0]))
+    for point in points:
         reach(env, point, 0.4, torso=DOOR_TORSO)  # a point out of reach: on to the next one
     grip.restore()

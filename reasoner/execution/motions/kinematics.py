@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -20,7 +20,7 @@ ROLL_LIMIT = 3.0
 
 def solve_level(base: Pose, target: Sequence[float], near: Sequence[float] | None = None,
                 torso: float | None = None, elbow: str | None = None, pitch: float = 0.0,
-                roll: float = 0.0) -> tuple[float, ...] | None:
+                roll: float = 0.0, accept: Callable[[tuple[float, ...]], bool] | None = None) -> tuple[float, ...] | None:
     """Torso + arm joints that put the grasp site at ``target`` with the hand level (fingers horizontal),
     or pitched down by ``pitch`` (pi/2: pointing straight down, for a pinch from above) and rolled by
     ``roll`` about its own axis (pointing down, that turns the fingers about the vertical:
@@ -33,7 +33,7 @@ def solve_level(base: Pose, target: Sequence[float], near: Sequence[float] | Non
     jump between branches; without ``near``, a comfortable mid-range reach with the elbow high.
     ``torso`` fixes the torso height instead of searching it; ``elbow="low"`` (or ``"high"``) takes
     that branch wherever it exists (reaching into a shelf, an elbow held high brings the forearm down
-    onto the shelf above).
+    onto the shelf above). ``accept``: only solutions it accepts (one clear of a door panel, say).
     """
     x, y, yaw = base
     sx, sy = x + math.cos(yaw) * SHOULDER[0], y + math.sin(yaw) * SHOULDER[0]
@@ -66,6 +66,8 @@ def solve_level(base: Pose, target: Sequence[float], near: Sequence[float] | Non
             if any(not lo <= q[n] <= hi for n, (lo, hi) in _LIMITS.items() if n in q):
                 continue
             cand = (float(torso), pan, alpha, beta, wrist, roll)
+            if accept is not None and not accept(cand):
+                continue
             score = abs(d - 0.6) + penalty if near is None else float(np.linalg.norm(np.subtract(cand, near)))
             if elbow is not None:
                 score += penalty
@@ -73,6 +75,34 @@ def solve_level(base: Pose, target: Sequence[float], near: Sequence[float] | Non
                 best, best_score = cand, score
     return best
 
+
+
+def arm_on_floor(base: Pose, q: Sequence[float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Where the shoulder, elbow and wrist of joints ``q`` (``solve_level``'s) stand over the floor
+    (x, y): the arm is planar, all three lie on the line at the shoulder's pan, an elbow bent back
+    past the hand beyond it."""
+    x, y, yaw = base
+    _, pan, alpha, beta = q[:4]
+    shoulder = np.array([x + math.cos(yaw) * SHOULDER[0], y + math.sin(yaw) * SHOULDER[0]])
+    out = np.array([math.cos(yaw + pan), math.sin(yaw + pan)])
+    elbow = shoulder + robot.UPPER_ARM * math.cos(alpha) * out
+    return shoulder, elbow, elbow + robot.FOREARM * math.cos(alpha + beta) * out
+
+
+def segment_distance(p: Sequence[float], q: Sequence[float], a: Sequence[float], b: Sequence[float]) -> float:
+    """The distance (m) between segments pq and ab in the plane (0 where they cross)."""
+    p, q, a, b = (np.asarray(v, dtype=float)[:2] for v in (p, q, a, b))
+
+    def cross(o, u, v) -> float:
+        return float((u[0] - o[0]) * (v[1] - o[1]) - (u[1] - o[1]) * (v[0] - o[0]))
+
+    def to_segment(x, u, v) -> float:
+        uv = v - u
+        t = float(np.clip(np.dot(x - u, uv) / (np.dot(uv, uv) or 1.0), 0.0, 1.0))
+        return float(np.linalg.norm(x - (u + t * uv)))
+    if cross(a, b, p) * cross(a, b, q) < 0 and cross(p, q, a) * cross(p, q, b) < 0:
+        return 0.0
+    return min(to_segment(p, a, b), to_segment(q, a, b), to_segment(a, p, q), to_segment(b, p, q))
 
 
 def closing_yaw(heading: float, roll: float) -> float:

@@ -42,3 +42,36 @@ def test_each_grasp_picks_and_places_in_physics(obj, tmp_path) -> None:
             assert abs(math.remainder(object_yaw(env, obj) - region.yaw, math.pi)) < math.radians(15)
     finally:
         env.close()
+
+
+#: Objects out of the arm's reach from their furniture's approach pose (the middle of its front):
+#: object -> (left on, where in it (u, v; v > 0 away from the approach), put away in).
+OUT_OF_REACH = {
+    # The far end and back of the sofa seat; put away behind the cupboard door, which the wall beside it
+    # lets be pulled open only partway from one stance.
+    "bowl_1": ("sofa_seat", (0.68, 0.2), "cupboard_shelf_1"),
+    # The far side of the dining table; too big to sit between the tray's rims, it rides on them.
+    "baseball_glove_1": ("dining_table_top", (0.48, 0.22), "sofa_seat"),
+}
+
+
+@pytest.mark.parametrize("obj", list(OUT_OF_REACH))
+def test_objects_out_of_reach_of_the_approach_pose_are_tidied_from_a_stance(obj, tmp_path) -> None:
+    start, (u, v), goal = OUT_OF_REACH[obj]
+    env = HomeEnv()
+    try:
+        r = env.home.region(start)
+        env.place({obj: (r.to_world(u, v, r.floor_z + env.home.object(obj).kind.half_height + 0.002), r.yaw)})
+        env.forward()
+        env.settle(0.5)
+        result = tidy_in_sim(env, task_from_sim(env, {obj: [(goal, 1.0)]}), tmp_path)
+        assert result.succeeded, (result.trace, result.checks)
+        assert all(checks.placed_checks(env, obj, env.home.region(goal), round_=False).values())
+        # Picked from a stance, not from the approach pose.
+        approach = env.home.furniture_by_id(r.furniture).approach
+        picked = next(e for e in result.log if e["event"] == "action_end" and e["action"] == "pick")
+        assert math.dist(picked["base"][:2], approach[:2]) > 0.2, picked["base"]
+        if goal.startswith("cupboard"):
+            assert checks.door_shut(env, "cupboard_door")
+    finally:
+        env.close()

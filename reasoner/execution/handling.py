@@ -25,6 +25,8 @@ INSERT_REACH = 0.72
 #: How far above its spot a held item is carried in (m): clear of the spot's surface, and low enough
 #: under a shelf above for the forearm.
 INSERT_ABOVE = 0.03
+#: How high above its spot (m) an item held from the side is carried in over an open surface.
+SIDE_RISE = 0.1
 #: How far back from its work pose the robot takes an item off its tray (m), or less where furniture
 #: behind it leaves less room (the coffee table behind the desk's work pose).
 STANDOFF = 0.3
@@ -146,10 +148,15 @@ class Hand:
         if not grasp.top and self.short:  # held short of its axis: the hand stops short of the spot
             heading = kinematics.heading_to(work, target)
             target = (target[0] - self.short * math.cos(heading), target[1] - self.short * math.sin(heading), target[2])
-        # In level and low: just above the spot's height, the shoulder at the wrist's height, so the
+        # Into a level: just above the spot's height, the shoulder at the wrist's height, so the
         # forearm passes under a shelf above (held higher, it slopes up onto the shelf's front edge).
-        # From above onto an open surface: in high over it, then straight down.
-        back, up = (0.05, grasping.TOP_RISE) if grasp.top and region.relation != "inside" else (0.1, INSERT_ABOVE)
+        # Onto an open surface: in high over it, then down.
+        # Held from the side onto an open surface: in over it at a height clear of what stands there
+        # (level and low, the hand would sweep the neighbours of a crowded table), then down.
+        if region.relation == "inside":
+            back, up = 0.1, INSERT_ABOVE
+        else:
+            back, up = (0.05, grasping.TOP_RISE) if grasp.top else (0.05, SIDE_RISE)
         pre = kinematics.side_approach_from(work, target, back, up)
         u, v, z = kinematics.to_base(work, pre)
         wrist = z + (robot_model.HAND if grasp.top else 0.0)

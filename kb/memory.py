@@ -63,7 +63,7 @@ def _select(store: Store, text: str) -> SelectResult:
 
 def _unindexed(store: Store) -> list[NamedNode] | None:
     """The graphs to read with every question; None where the store lists none, not even the ontology: a
-    store that cannot enumerate graphs with ``GRAPH ?g {}`` (Virtuoso 7), or one without an ontology. The
+    store that lists no graph with ``GRAPH ?g {}``, or one without an ontology. The
     question then reads every graph."""
     found = [r["graph"] for r in queries.select(store, "unindexed_graphs") if r["graph"] is not None]
     return found or None

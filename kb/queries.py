@@ -254,28 +254,122 @@ def inject_values(text: str, terms: dict[str, NamedNode | Literal]) -> str:
     its value wherever its variable appears. A group whose body is a subquery is left alone (VALUES may not
     precede SELECT there; the subquery's own group gets it). The shorthand forms ``CONSTRUCT WHERE {P}``
     and ``DELETE WHERE {P}`` only allow a template, so they are written out as ``... {P} WHERE {VALUES P}``.
-    An IRI bound to the variable of ``GRAPH ?g`` is also written in place of it there (see below).
+    An IRI is also written in place of its variable wherever that stands in a graph pattern (``GRAPH ?g``, a
+    triple, the end of a path), the same match as the VALUES join: Oxigraph does not push a VALUES binding
+    into ``GRAPH ?g`` (see below), and Virtuoso 7.2 ignores one at the bound end of a transitive path
+    (region_containers.rq for one node gave every container of the map). Not inside a nested group (a
+    UNION branch, an OPTIONAL, a GRAPH group) that also uses the variable in an expression: there only the
+    pattern binds it, the WHERE group's VALUES being joined outside.
+
+    A SELECT or ASK (sub)query whose text no longer names a parameter's variable (its only use was such a
+    ``GRAPH ?g``) gets no VALUES for it, unless it is ``SELECT *``: the binding would change no row, and
+    Virtuoso 7.2 answers wrongly with such a VALUES row joined to a subquery (region_containers.rq lost the
+    rows of the outermost container).
     """
     if not terms:
         return text
-    names = " ".join(f"?{n}" for n in terms)
-    values = " ".join(str(t) for t in terms.values())
-    block = f" VALUES ({names}) {{ ({values}) }} "
+
+    def block_for(names: list[str]) -> str:
+        values = " ".join(str(terms[n]) for n in names)
+        return f" VALUES ({' '.join('?' + n for n in names)}) {{ ({values}) }} "
 
     tokens = [(kind, m) for kind, m in _tokens(text) if kind != "comment"]
     closing: dict[int, int] = {}  # index of an opening brace token -> index of its closing brace token
+    enclosing: list[int] = []  # per token: the index of the innermost brace around it (-1: none)
     stack: list[int] = []
     for i, (kind, _) in enumerate(tokens):
-        if kind == "open":
-            stack.append(i)
-        elif kind == "close":
+        if kind == "close":
             if not stack:
                 raise UsageError("cannot bind parameters: unbalanced braces in the query")
             closing[stack.pop()] = i
+        enclosing.append(stack[-1] if stack else -1)
+        if kind == "open":
+            stack.append(i)
     if stack:
         raise UsageError("cannot bind parameters: unbalanced braces in the query")
+    where_groups = _where_groups(tokens)  # brace index -> whether it is a shorthand (CONSTRUCT/DELETE WHERE)
+    patterns, expressions = _variable_roles(text, tokens)
+
+    def owner_group(i: int) -> tuple[int, int]:
+        """The WHERE group around token ``i``, and the outermost group inside it that holds ``i`` (-1: none)."""
+        child, b = -1, enclosing[i]
+        while b >= 0 and b not in where_groups:
+            child, b = b, enclosing[b]
+        return b, child
+
+    def writable(i: int) -> bool:
+        # Where a pattern inside a nested group (a UNION branch, an OPTIONAL, a GRAPH group) binds the
+        # variable for an expression of that group (FILTER(?relative != ?cls) in class_relatives.rq), the
+        # pattern keeps it: the WHERE group's VALUES is joined only outside the nested group.
+        name = tokens[i][1].group(0)
+        if not isinstance(terms.get(name[1:]), NamedNode):
+            return False
+        _, child = owner_group(i)
+        return child < 0 or not any(tokens[k][0] == "var" and tokens[k][1].group(0) == name and k not in patterns
+                                    for k in range(child, closing[child]))
+
+    written_in = {i for i in patterns if writable(i)}
+    # In an expression of the WHERE group itself (FILTER(?relative != ?cls)), the VALUES row binds the
+    # variable for every solution, so its IRI may stand there too: Virtuoso 7.2 then needs no VALUES row,
+    # with which it plans class_relatives.rq for minutes. Never in BOUND(?v) or as the target of AS.
+    written_in |= {i for i in expressions
+                   if isinstance(terms.get(tokens[i][1].group(0)[1:]), NamedNode) and owner_group(i)[1] < 0
+                   and enclosing[i] in where_groups}
+
+    def named_in_query(group: int) -> list[str]:
+        """The parameters that the (sub)query owning the WHERE group at token ``group`` names."""
+        owner = next((k for k in range(group - 1, -1, -1) if enclosing[k] == enclosing[group]
+                      and tokens[k][0] == "word" and tokens[k][1].group(0).upper() in _QUERY_FORMS), None)
+        if owner is None:  # an update operation
+            return list(terms)
+        form = tokens[owner][1]
+        if form.group(0).upper() in ("CONSTRUCT", "DESCRIBE") or re.match(
+                r"(?is)\s*(?:(?:DISTINCT|REDUCED)\s+)?\*", text[form.end():]):
+            return list(terms)
+        end = closing[enclosing[owner]] if enclosing[owner] >= 0 else len(tokens)
+        named = {tokens[k][1].group(0)[1:] for k in range(owner, end) if tokens[k][0] == "var" and k not in written_in}
+        return [n for n in terms if n in named]
 
     edits: list[tuple[int, int, str]] = []  # (start, end, replacement) on the original text
+    groups = 0
+    for i, (kind, m) in enumerate(tokens):
+        if i in written_in:
+            # Also written in place: Oxigraph does not push a VALUES binding into GRAPH ?g, so it would
+            # match the group's first pattern in every graph (every detection has a tidy:x) and then join:
+            # regions.rq took ~1.5 s on a 41-day memory, ~0.02 s with the graph named. Same results.
+            edits.append((m.start(), m.end(), str(terms[m.group(0)[1:]])))
+        if i not in where_groups:
+            continue
+        nxt = tokens[i + 1] if i + 1 < len(tokens) else None
+        if nxt is not None and nxt[0] == "word" and nxt[1].group(0).upper() == "SELECT":
+            continue  # a group holding only a subquery: VALUES may not precede SELECT; the subquery gets it
+        groups += 1
+        names = named_in_query(i)
+        if not names:
+            continue
+        if where_groups[i]:
+            close = tokens[closing[i]][1]
+            group = text[m.start():close.end()]
+            where = _where_before(text, m.start())
+            edits.append((where, close.end(), f"{group} WHERE {{{block_for(names)}{text[m.end():close.start()]}}}"))
+        else:
+            edits.append((m.end(), m.end(), block_for(names)))
+    if not groups:
+        raise UsageError("cannot bind parameters: the query has no WHERE group")
+    out, last = [], 0
+    for start, end, replacement in edits:
+        if start < last:  # a shorthand group already rewritten as a whole
+            continue
+        out += [text[last:start], replacement]
+        last = end
+    out.append(text[last:])
+    return "".join(out)
+
+
+def _where_groups(tokens: list) -> dict[int, bool]:
+    """The opening braces of WHERE groups (the query's, each subquery's and each update operation's), each
+    with whether it is the group of a shorthand ``CONSTRUCT WHERE`` / ``DELETE WHERE``."""
+    found: dict[int, bool] = {}
     pending, shorthand, previous_word = False, False, ""
     for i, (kind, m) in enumerate(tokens):
         if kind == "word":
@@ -288,35 +382,47 @@ def inject_values(text: str, terms: dict[str, NamedNode | Literal]) -> str:
                 pending = False  # their braces hold data or a filter, not the query's group
             previous_word = word
             continue
-        if kind == "var" and previous_word == "GRAPH" and isinstance(terms.get(m.group(0)[1:]), NamedNode):
-            # Also written in place: Oxigraph does not push a VALUES binding into GRAPH ?g, so it would
-            # match the group's first pattern in every graph (every detection has a tidy:x) and then join:
-            # regions.rq took ~1.5 s on a 41-day memory, ~0.02 s with the graph named. Same results.
-            edits.append((m.start(), m.end(), str(terms[m.group(0)[1:]])))
         previous_word = ""
-        if kind != "open" or not pending:
-            continue
-        pending = False
-        nxt = tokens[i + 1] if i + 1 < len(tokens) else None
-        if nxt is not None and nxt[0] == "word" and nxt[1].group(0).upper() == "SELECT":
-            continue
-        if shorthand:
-            close = tokens[closing[i]][1]
-            group = text[m.start():close.end()]
-            where = _where_before(text, m.start())
-            edits.append((where, close.end(), f"{group} WHERE {{{block}{text[m.end():close.start()]}}}"))
-        else:
-            edits.append((m.end(), m.end(), block))
-    if not edits:
-        raise UsageError("cannot bind parameters: the query has no WHERE group")
-    out, last = [], 0
-    for start, end, replacement in edits:
-        if start < last:  # a shorthand group already rewritten as a whole
-            continue
-        out += [text[last:start], replacement]
-        last = end
-    out.append(text[last:])
-    return "".join(out)
+        if kind == "open" and pending:
+            found[i] = shorthand
+            pending = False
+    return found
+
+
+def _variable_roles(text: str, tokens: list) -> tuple[set[int], set[int]]:
+    """The indices of the variable tokens that stand in a graph pattern (a triple, a path's ends,
+    ``GRAPH ?g``), and of those inside parentheses in a group (FILTER, BIND and other expressions, not the
+    argument of BOUND nor the target of AS); neither holds a projection, a solution modifier or VALUES."""
+    patterns: set[int] = set()
+    expressions: set[int] = set()
+    levels = [{"paren": 0, "zone": ""}]  # one per brace level: parentheses open there, and the clause
+    previous_end, previous_word = 0, ""
+    for i, (kind, m) in enumerate(tokens):
+        level = levels[-1]
+        gap = text[previous_end:m.start()]
+        level["paren"] += gap.count("(") - gap.count(")")
+        previous_end = m.end()
+        if kind == "open":
+            if level["zone"] == "projection":
+                level["zone"] = ""  # SELECT ... { : the group starts
+            levels.append({"paren": 0, "zone": ""})
+        elif kind == "close":
+            levels.pop()
+        elif kind == "word":
+            word = m.group(0).upper()
+            if word == "SELECT":
+                level["zone"] = "projection"
+            elif word == "WHERE" and level["zone"] == "projection":
+                level["zone"] = ""
+            elif word in ("GROUP", "ORDER", "HAVING", "LIMIT", "OFFSET") and level["paren"] == 0:
+                level["zone"] = "modifiers"
+        elif kind == "var" and len(levels) > 1 and not level["zone"] and previous_word != "VALUES":
+            if level["paren"] == 0:
+                patterns.add(i)
+            elif previous_word not in ("BOUND", "AS"):
+                expressions.add(i)
+        previous_word = m.group(0).upper() if kind == "word" else ""
+    return patterns, expressions
 
 
 def _where_before(text: str, position: int) -> int:

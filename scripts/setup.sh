@@ -13,9 +13,11 @@ command -v java >/dev/null 2>&1 || need+=(default-jre-headless)
 command -v dot >/dev/null 2>&1 || need+=(graphviz)
 # WordNet's noun hierarchy: lexical knowledge for resolving free-text object names.
 [ -f /usr/share/wordnet/data.noun ] || need+=(wordnet-base)
-# Virtuoso: the second SPARQL server of benchmarks/server.py (`make bench`) and of tests/kb/test_virtuoso.py
-# (which skips without it). Its package
-# also enables a system service on ports 1111/8890; the benchmark starts its own instance on free ports.
+# Virtuoso: the second SPARQL server of benchmarks/server.py (`make bench`) and of tests/kb/test_virtuoso*.py
+# (which skip without it). Its package also enables a system service on ports 1111/8890; the benchmark and
+# the tests start their own instance on free ports, with the package's own virtuoso.ini
+# (/usr/share/virtuoso-opensource-7/virtuoso.ini) and only its ports and files moved, so that they meet
+# what a user gets (ResultSetMaxRows 10000, MaxMemPoolSize, the SPARQL compiler's limits).
 [ "${TIDYKB_NO_VIRTUOSO:-}" = 1 ] || command -v virtuoso-t >/dev/null 2>&1 || need+=(virtuoso-opensource)
 ldconfig -p 2>/dev/null | grep -q 'libEGL.so.1' || need+=(libegl1)
 ldconfig -p 2>/dev/null | grep -q 'libEGL_mesa' || need+=(libegl-mesa0 libgl1-mesa-dri)

@@ -153,7 +153,7 @@ def test_defaults_and_optional(memory_store: Store) -> None:
               "SELECT ?x ?g WHERE { GRAPH ?g { ?x a ?cls } }")
     assert values(memory_store, query, "x") == [PREFIXES["tidyid"] + "plate"]
     assert values(memory_store, query, "x", cls=None) == [PREFIXES["tidyid"] + "plate"]  # None: the default
-    assert "?g" not in query.bind().split("VALUES", 1)[1].split("}")[0]  # an empty default stays unbound
+    assert "VALUES" not in query.bind() and "GRAPH ?g" in query.bind()  # an empty default stays unbound
     assert len(query.select(memory_store, cls="tidy:Cup", g=G.value)) == 2
     assert len(query.select(memory_store, cls="tidy:Cup", g="tidy:other")) == 0
 
@@ -170,8 +170,9 @@ def test_missing_and_unknown_parameters_list_the_parameters() -> None:
 
 
 # -- VALUES placement ------------------------------------------------------------------------------------
-T = {"x": NamedNode("http://example.org/x")}
-BLOCK = "VALUES (?x) { (<http://example.org/x>) }"
+# A literal: an IRI would also be written in place of ?x in the patterns (test_iri_written_in_patterns).
+T = {"x": Literal("x")}
+BLOCK = 'VALUES (?x) { ("x") }'
 
 
 def _check(sparql: str) -> None:
@@ -190,11 +191,11 @@ def _check(sparql: str) -> None:
     ("ASK { ?s ?p ?x }", "ASK { %s  ?s ?p ?x }"),
     ("PREFIX where: <http://example.org/where>\nSELECT ?where WHERE { ?where where:where ?x }",
      "PREFIX where: <http://example.org/where>\nSELECT ?where WHERE { %s  ?where where:where ?x }"),
-    ("# WHERE { in a comment\nSELECT ?s WHERE { ?s ?p \"WHERE {\" }",
-     "# WHERE { in a comment\nSELECT ?s WHERE { %s  ?s ?p \"WHERE {\" }"),
+    ("# WHERE { in a comment\nSELECT ?s WHERE { ?s ?x \"WHERE {\" }",
+     "# WHERE { in a comment\nSELECT ?s WHERE { %s  ?s ?x \"WHERE {\" }"),
     ("CONSTRUCT { ?s ?p ?x } WHERE { ?s ?p ?x }", "CONSTRUCT { ?s ?p ?x } WHERE { %s  ?s ?p ?x }"),
     ("CONSTRUCT WHERE { ?s ?p ?x }", "CONSTRUCT { ?s ?p ?x } WHERE { %s  ?s ?p ?x }"),
-    ("SELECT ?s WHERE { ?s ?p ?o } VALUES ?o { 1 }", "SELECT ?s WHERE { %s  ?s ?p ?o } VALUES ?o { 1 }"),
+    ("SELECT ?s WHERE { ?s ?x ?o } VALUES ?o { 1 }", "SELECT ?s WHERE { %s  ?s ?x ?o } VALUES ?o { 1 }"),
     ("SELECT (EXISTS { ?a ?b ?c } AS ?e) WHERE { ?s ?p ?x }",
      "SELECT (EXISTS { ?a ?b ?c } AS ?e) WHERE { %s  ?s ?p ?x }"),
 ])
@@ -206,16 +207,18 @@ def test_values_placement(text: str, expected: str) -> None:
 
 def test_values_in_subqueries(memory_store: Store) -> None:
     text = ("SELECT ?x ?n WHERE { ?x a ?cls . { SELECT ?x (COUNT(*) AS ?n) WHERE { ?x ?p ?o } GROUP BY ?x } }")
-    bound = inject_values(text, {"cls": NamedNode(TIDY + "Plate")})
-    assert bound.count("VALUES") == 2  # the outer group and the subquery's, where ?cls is out of scope
+    bound = inject_values(text, {"cls": Literal("Plate")})  # a literal: an IRI would also be written in place
+    assert bound.count("VALUES") == 1  # the outer group; the subquery never names ?cls
     _check(bound)
+    named = "SELECT ?x ?n WHERE { { SELECT ?x (COUNT(*) AS ?n) WHERE { ?x a ?cls } GROUP BY ?x } }"
+    assert inject_values(named, {"cls": Literal("Plate")}).count("VALUES") == 2  # the outer text holds it
     only_sub = "SELECT ?x WHERE { { SELECT ?x WHERE { GRAPH ?g { ?x a ?cls } } } }"
     query = q("# @param cls iri: class\n" + only_sub)
     assert values(memory_store, query, "x", cls="tidy:Plate") == [PREFIXES["tidyid"] + "plate"]
     direct = "SELECT ?x WHERE { { SELECT ?x { GRAPH ?g { ?x a ?cls } } } }"  # a group holding only a subquery
     assert values(memory_store, q("# @param cls iri: c\n" + direct), "x", cls="tidy:Plate") == \
         [PREFIXES["tidyid"] + "plate"]
-    bound = inject_values("SELECT ?x WHERE { SELECT ?x WHERE { ?x a ?cls } }", {"cls": NamedNode(TIDY + "Cup")})
+    bound = inject_values("SELECT ?x WHERE { SELECT ?x WHERE { ?x a ?cls } }", {"cls": Literal("Cup")})
     assert bound.count("VALUES") == 1 and "{ SELECT" in bound  # VALUES may not precede SELECT
     _check(bound)
 
@@ -259,6 +262,46 @@ def test_a_bound_graph_variable_is_also_written_in(memory_store: Store) -> None:
     assert query.select(memory_store, g=other).python_rows() == []
     literal = inject_values("SELECT ?x WHERE { GRAPH ?g { ?x ?p ?o } }", {"g": Literal("not an IRI")})
     assert "GRAPH ?g" in literal  # only IRIs are written in; a literal leaves the (empty) match to SPARQL
+
+
+def test_values_only_where_the_query_names_the_variable(memory_store: Store) -> None:
+    """A (sub)query that does not name a parameter gets no VALUES for it (Virtuoso 7.2 answers wrongly with
+    such a row joined to a subquery), unless SELECT * would show the binding."""
+    g = {"g": G, "x": Literal("x")}
+    only_graph = inject_values("SELECT ?s WHERE { GRAPH ?g { ?s ?p ?o } }", g)
+    assert "VALUES" not in only_graph and f"GRAPH {G} {{" in only_graph
+    assert "VALUES (?g ?x)" in inject_values("SELECT * WHERE { GRAPH ?g { ?s ?p ?o } }", g)
+    assert "VALUES (?g)" in inject_values("SELECT ?g ?s WHERE { GRAPH ?g { ?s ?p ?o } }", g)
+    assert inject_values("ASK { ?s ?p ?o }", g) == "ASK { ?s ?p ?o }"
+    nested = inject_values("SELECT ?s WHERE { { SELECT ?s WHERE { ?s ?p ?x } } GRAPH ?g { ?s ?p ?o } }", g)
+    assert nested.count("VALUES (?x)") == 2 and "?g" not in nested  # the outer query names ?x in its subquery
+    query = q("# @param g iri: graph\nPREFIX tidy: <%s>\nSELECT ?x WHERE { GRAPH ?g { ?x a tidy:Cup } } ORDER BY ?x"
+              % TIDY)
+    assert values(memory_store, query, "x", g=G.value) == [PREFIXES["tidyid"] + "cup1", PREFIXES["tidyid"] + "cup2"]
+
+
+def test_iri_written_in_patterns(memory_store: Store) -> None:
+    """A bound IRI also stands in place of its variable in graph patterns (triples, path ends, EXISTS) and in
+    the expressions of the WHERE group itself, never in a projection, a modifier, BOUND() or a VALUES
+    block; the rows are those of the VALUES join."""
+    x = {"x": NamedNode(TIDY + "Cup")}
+    text = ("SELECT ?x ?s WHERE { ?s a ?x . ?s <urn:p>* ?x FILTER(?x != ?s) FILTER NOT EXISTS { ?x <urn:q> ?s }"
+            " FILTER(BOUND(?x)) BIND(?x AS ?y) { SELECT ?x (COUNT(*) AS ?n) WHERE { ?o a ?x } GROUP BY ?x } }"
+            " ORDER BY ?x")
+    bound = inject_values(text, x)
+    cup = f"<{TIDY}Cup>"
+    assert bound.count(f"a {cup}") == 2 and f"<urn:p>* {cup}" in bound and f"{{ {cup} <urn:q> ?s }}" in bound
+    assert f"FILTER({cup} != ?s)" in bound and f"BIND({cup} AS ?y)" in bound and "FILTER(BOUND(?x))" in bound
+    assert "GROUP BY ?x" in bound and "ORDER BY ?x" in bound and "SELECT ?x ?s" in bound
+    assert bound.count("VALUES (?x)") == 2
+    _check(bound)
+    # In a nested group whose FILTER reads ?x, only the pattern binds it there: it stays a variable.
+    nested = inject_values("SELECT ?s WHERE { { ?s a ?x FILTER(?s != ?x) } UNION { ?s <urn:p> ?x } }", x)
+    assert "{ ?s a ?x FILTER(?s != ?x) }" in nested and f"{{ ?s <urn:p> {cup} }}" in nested
+    query = q("# @param cls iri: c\nSELECT ?x ?cls WHERE { GRAPH ?g { ?x a ?cls } } ORDER BY ?x")
+    rows = query.select(memory_store, cls="tidy:Cup").python_rows()
+    assert [(r["x"], r["cls"]) for r in rows] == [(PREFIXES["tidyid"] + "cup1", TIDY + "Cup"),
+                                                (PREFIXES["tidyid"] + "cup2", TIDY + "Cup")]
 
 
 def test_no_group_to_bind_into() -> None:

@@ -1,6 +1,8 @@
-"""The remote backend against a live Virtuoso 7 on loopback (a fresh database in tmp): the store operations
-and the memory queries give what the embedded store gives. Virtuoso is installed by scripts/setup.sh; the
-test skips only where its binary is missing."""
+"""The remote backend against a live Virtuoso 7 on loopback, as Debian packages it (its virtuoso.ini with only
+ports and files moved: benchmarks/server.py; a fresh database in tmp): the store operations and the memory
+queries give what the embedded store gives, numbers exact, and a result the server cuts at its row limit
+(ResultSetMaxRows = 10000) is refused or paged, never taken as complete. Virtuoso is installed by
+scripts/setup.sh; the test skips only where its binary is missing."""
 from __future__ import annotations
 
 import shutil
@@ -20,7 +22,7 @@ pytestmark = pytest.mark.skipif(not (shutil.which("virtuoso-t") and shutil.which
 
 T = "https://w3id.org/tidykb/ontology#"
 # 2024-03-01 is a Friday, 2024-03-02 a Saturday.
-DETECTIONS = [("d1", "Bottle", "2024-03-01T08:15:00Z", 1.0, 2.0, 0.8),
+DETECTIONS = [("d1", "Bottle", "2024-03-01T08:15:00Z", 1.0, 0.3667726535179225, 0.8),  # Virtuoso prints 0.366773
               ("d2", "Bottle", "2024-03-01T19:30:00Z", 3.0, 1.0, 0.9),
               ("d3", "Cup", "2024-03-02T08:45:00Z", 1.1, 2.1, 0.8),
               ("d4", "WineGlass", "2024-03-02T23:10:00Z", 5.0, 5.0, 1.5)]
@@ -44,17 +46,15 @@ MEMORY = "\n".join(
        for c, ts in {c: [t for _, cc, t, *_ in DETECTIONS if cc == c] for _, c, *_ in DETECTIONS}.items()]
 ).encode()
 
-_VIRTUOSO_LAST_SEEN = pytest.mark.xfail(strict=True, reason="Virtuoso 7.2 runs out of its query memory pool "
-                                        "(MaxMemPoolSize) on last_seen's summary subqueries")
-CASES = [pytest.param("last_seen", {"cls": "tidy:Bottle"}, marks=_VIRTUOSO_LAST_SEEN),
-         pytest.param("last_seen", {"cls": "tidy:Drinkware"}, marks=_VIRTUOSO_LAST_SEEN),
+CASES = [("last_seen", {"cls": "tidy:Bottle"}), ("last_seen", {"cls": "tidy:Drinkware"}),
          ("detections_between", {"cls": "tidy:Bottle", "start": "2024-03-01T12:00:00Z", "end": "2024-03-02T23:10:00Z"}),
          ("detections_between", {"cls": "tidy:Drinkware", "start": "2024-03-01T12:00:00Z", "end": "2024-03-02T23:10:00Z"}),
          ("detections_by_hour", {"from_hour": 8, "to_hour": 8}), ("detections_by_hour", {"cls": "tidy:Cup"}),
          ("detections_by_hour", {"from_hour": 19, "to_hour": 7}), ("detections_by_weekday", {"weekday": 5}),
          ("detections_by_weekday", {"weekday": 6, "cls": "tidy:Cup"}),
          ("detections_in_box", {"min_x": 0.5, "max_x": 1.5, "min_y": 1.5, "max_y": 2.5}),
-         ("robot_pose_at_detections", {}), ("counts_per_class_per_day", {})]
+         ("robot_pose_at_detections", {}), ("counts_per_class_per_day", {}), ("latest_patrol_detections", {}),
+         ("patrols", {}), ("patrol_sightings", {}), ("unindexed_graphs", {})]
 
 
 @pytest.fixture(scope="module")
@@ -75,8 +75,9 @@ def stores(virtuoso):
     return remote, local
 
 
-def _values(result) -> list[dict]:
-    return [{k: to_python(v) for k, v in row.items()} for row in result]
+def _values(result, ordered: bool = True) -> list[dict]:
+    rows = [{k: to_python(v) for k, v in row.items()} for row in result]
+    return rows if ordered else sorted(rows, key=lambda r: sorted((k, str(v)) for k, v in r.items()))
 
 
 def test_ontology_and_memory_arrive_whole(stores):
@@ -89,21 +90,52 @@ def test_ontology_and_memory_arrive_whole(stores):
 @pytest.mark.parametrize(("name", "params"), CASES)
 def test_memory_queries_agree(stores, name, params):
     remote, local = stores
-    assert _values(queries.select(remote, name, **params)) == _values(queries.select(local, name, **params))
+    ordered = "ORDER BY" in queries.load_query(name).text
+    assert _values(queries.select(remote, name, **params), ordered) == \
+        _values(queries.select(local, name, **params), ordered)
 
 
 @pytest.mark.parametrize(("name", "params"), CASES)
 def test_memory_ask_agrees(stores, name, params):
-    # Virtuoso lists no graph for GRAPH ?g {}: kb.memory then reads every graph, as the plain query does.
     remote, local = stores
-    assert _values(memory.ask(remote, name, **params)) == _values(memory.ask(local, name, **params))
+    ordered = "ORDER BY" in queries.load_query(name).text
+    assert _values(memory.ask(remote, name, **params), ordered) == _values(memory.ask(local, name, **params), ordered)
 
 
-@pytest.mark.xfail(strict=True, reason="Virtuoso: 'transitive start not given' for the episode-kind paths")
-def test_latest_patrol(stores):
+def test_numbers_are_exact_and_days_whole(stores):
     remote, local = stores
-    assert _values(queries.select(remote, "latest_patrol_detections")) == \
-        _values(queries.select(local, "latest_patrol_detections"))
+    day = {"cls": "tidy:Bottle", "start": "2024-03-01T00:00:00Z", "end": "2024-03-02T00:00:00Z"}
+    rows = queries.select(remote, "detections_between", **day).python_rows()
+    assert [r["y"] for r in rows] == [0.3667726535179225, 1.0]  # not Virtuoso's printed 0.366773
+    assert rows == queries.select(local, "detections_between", **day).python_rows()
+
+
+def test_a_cut_result_is_refused_or_paged(stores):
+    from kb.backends.sparql_endpoint import ResultTruncated
+
+    remote, local = stores
+    ontology = f"GRAPH {graphs.ONTOLOGY} {{ ?a ?b ?c }}"
+    with pytest.raises(ResultTruncated, match="10,000 rows"):  # the packaged ResultSetMaxRows
+        remote.query(f"SELECT ?a ?d WHERE {{ {ontology} GRAPH {graphs.ONTOLOGY} {{ ?d ?e ?f }} }} LIMIT 10001")
+    # Store.quads pages a graph past the limit by subject; a "#! page-by:" query pages by its variable.
+    g = NamedNode("https://w3id.org/tidykb/graph/file/virtuoso-many")
+    p = NamedNode(T + "n")
+    triples = [Triple(NamedNode(f"https://w3id.org/tidykb/id/s{i // 2}"), p, Literal(str(i))) for i in range(10_500)]
+    remote.replace_graph(g, triples)
+    try:
+        assert sorted(str(q.triple) for q in remote.quads(g)) == sorted(map(str, triples))
+        assert len(list(remote.quads())) == sum(1 for _ in local.quads()) + len(triples)
+        paged = remote.query(f"#! page-by: ?s\nSELECT ?s ?o WHERE {{ GRAPH {g} {{ ?s ?p ?o }} }}")
+        assert sorted((str(r["s"]), str(r["o"])) for r in paged) == \
+            sorted((str(t.subject), str(t.object)) for t in triples)
+    finally:
+        remote.drop_graph(g)
+
+
+def test_virtuoso_graphs_are_left_out(stores):
+    remote, local = stores
+    assert remote.graphs() == local.graphs()
+    assert _values(queries.select(remote, "graphs")) == _values(queries.select(local, "graphs"))
 
 
 def test_blank_nodes_round_trip(stores):

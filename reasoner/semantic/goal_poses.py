@@ -149,9 +149,7 @@ def _patrol_detections(store: Store, episode: str | None) -> tuple[list[SeenObje
 def patrol_objects(store: Store, episode: str | None = None, history: int = HISTORY
                    ) -> tuple[list[SeenObject], str | None]:
     """What stands where: the latest patrol's (or ``episode``'s) objects, and those of the ``history``
-    patrols before it that the latest saw nothing of their class near (an object hidden behind another on
-    one patrol is still there; one that was moved away leaves a ghost, which only costs free space). The
-    patrol's IRI comes second."""
+    patrols before it that still count as standing (`still_standing`). The patrol's IRI comes second."""
     from reasoner.placement.patrols import patrols
 
     seen, patrol = _patrol_detections(store, episode)
@@ -161,11 +159,32 @@ def patrol_objects(store: Store, episode: str | None = None, history: int = HIST
     if patrol not in episodes:
         return seen, patrol
     i = episodes.index(patrol)
+    latest = list(seen)
     for earlier in reversed(episodes[max(0, i - history):i]):
-        for o in _patrol_detections(store, earlier)[0]:
-            if not any(s.cls == o.cls and math.dist(s.position, o.position) < SAME_OBJECT for s in seen):
-                seen.append(o)
+        seen.extend(still_standing(latest, seen, _patrol_detections(store, earlier)[0]))
     return seen, patrol
+
+
+def still_standing(latest: Sequence[SeenObject], seen: Sequence[SeenObject],
+                   earlier: Sequence[SeenObject]) -> list[SeenObject]:
+    """The objects of an ``earlier`` patrol that still count as standing where they were: nothing of their
+    class in ``seen`` (the latest patrol's objects and those kept so far) near them, and not accounted
+    for by the ``latest`` patrol. An object hidden behind another on one patrol is still there. But where
+    the latest patrol saw at least as many objects of the class at new spots (none of the earlier
+    patrol's near them) as there are such unmatched earlier ones, those were moved: the object being
+    tidied was seen in its usual place before it was left out, and its ghost there would fill the very
+    spot it goes back to (both potted plants are kept in one tight spot). Where fewer arrived, which ones
+    moved is unknown, and all are kept: a ghost only costs free space."""
+    out = []
+    for cls in sorted({o.cls for o in earlier}):
+        before = [o for o in earlier if o.cls == cls]
+        ghosts = [o for o in before
+                  if not any(s.cls == cls and math.dist(s.position, o.position) < SAME_OBJECT for s in seen)]
+        arrived = [s for s in latest if s.cls == cls
+                   and not any(math.dist(s.position, o.position) < SAME_OBJECT for o in before)]
+        if len(arrived) < len(ghosts):
+            out.extend(ghosts)
+    return out
 
 
 def cluster_spread(covariance: np.ndarray) -> float:
@@ -273,5 +292,5 @@ def assert_plan(store: Store, plan: GoalPlan) -> int:
 
 
 __all__ = ["SeenObject", "PlaceRequest", "ItemRequest", "GoalCandidate", "GoalPlan", "class_geometry",
-           "geometry_of", "region_surfaces", "region_of", "patrol_objects", "cluster_spread", "reserve",
+           "geometry_of", "region_surfaces", "region_of", "patrol_objects", "still_standing", "cluster_spread", "reserve",
            "plan_triples", "assert_plan", "SPREAD_SIGMAS", "MIN_SPREAD"]

@@ -125,3 +125,26 @@ def test_the_plan_puts_every_item_away(kb, tmp_path) -> None:
     assert out.result.solved, out.result.explanation
     placed = [a.args[1] for a in out.result.actions if a.name == "place"]
     assert sorted(placed) == sorted(i.name for i in built.task.items)
+
+
+def _obj(cls, x, y):
+    from reasoner.semantic.goal_poses import SeenObject
+
+    return SeenObject(f"https://w3id.org/tidykb/ontology#{cls}", (x, y, 0.8), ())
+
+
+def test_an_object_moved_away_leaves_no_ghost_at_its_old_spot() -> None:
+    from reasoner.semantic.goal_poses import still_standing
+
+    # Two plants kept side by side; one was left on the TV stand before the latest patrol.
+    before = [_obj("PottedPlant", 1.0, 1.0), _obj("PottedPlant", 1.3, 1.0), _obj("Cup", 2.0, 2.0)]
+    latest = [_obj("PottedPlant", 1.3, 1.0), _obj("PottedPlant", 4.0, 0.5)]
+    assert still_standing(latest, latest, before) == [before[2]]  # the cup, hidden on the latest patrol
+
+
+def test_an_object_not_seen_again_still_stands_where_it_was() -> None:
+    from reasoner.semantic.goal_poses import still_standing
+
+    before = [_obj("Book", 1.0, 1.0), _obj("Book", 1.3, 1.0), _obj("Book", 3.0, 1.0)]
+    latest = [_obj("Book", 1.3, 1.0), _obj("Book", 5.0, 0.5)]  # one new book, two not seen again
+    assert still_standing(latest, latest, before) == [before[0], before[2]]  # which one moved is unknown

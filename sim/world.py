@@ -155,6 +155,14 @@ class Home:
                 return f
         raise KeyError(f"no furniture {furniture_id!r}")
 
+    def open_above(self, region: Region) -> bool:
+        """Whether the hand comes down into the region from above: a surface on top of its furniture, or
+        a level inside it that nothing of the furniture covers (a sink's basin, a bin). A cabinet's or a
+        shelf's level, with a board above it, is reached only through its front."""
+        if region.relation != "inside":
+            return True
+        return region.floor_z + 2 * region.half_extents[2] >= self.furniture_by_id(region.furniture).size[2] - 1e-6
+
     def object(self, object_id: str) -> ObjectInstance:
         for o in self.objects:
             if o.id == object_id:

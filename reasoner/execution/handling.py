@@ -27,6 +27,8 @@ INSERT_REACH = 0.72
 INSERT_ABOVE = 0.03
 #: How high above its spot (m) an item held from the side is carried in over an open surface.
 SIDE_RISE = 0.1
+#: How far above the rim of a basin (m) the bottom of an item carried into it passes.
+RIM_CLEARANCE = 0.05
 #: How far back from its work pose the robot takes an item off its tray (m), or less where furniture
 #: behind it leaves less room (the coffee table behind the desk's work pose).
 STANDOFF = 0.3
@@ -37,6 +39,12 @@ LOW_SHELF = 0.25
 #: (an arm stretched into a shelf stops a few centimetres short); the place's checks then say
 #: whether it stands where it should.
 PLACE_TOLERANCE = 0.05
+
+
+def through_front(env: HomeEnv, region: Region) -> bool:
+    """A level inside its furniture with a board above it (a cabinet's, a shelf's): reached straight in
+    through the front, not from above (``Home.open_above``)."""
+    return not env.home.open_above(region)
 
 
 class Hand:
@@ -101,13 +109,15 @@ class Hand:
         return point, self.env.base_pose()[2] + turn + math.pi / 2
 
     def onto_tray(self, item: str, shape: str, size, grasp: grasps.Grasp, work) -> bool:
-        """From holding the item over where it was: onto the tray. Held from above, the robot first
-        backs off (the elbow sticks out ahead of the base while the hand points down at the tray)."""
+        """From holding the item over where it was: onto the tray. The robot first backs off from the
+        furniture: the elbow sticks out ahead of the base while the hand works over the tray (held from
+        the side, lowered onto it from a stance close to a counter, the elbow pushed against the
+        counter's edge and shoved the base back 12 cm: the hand let go beyond the tray's front)."""
         env = self.env
-        if not grasp.top:
-            return grasping.put_down(env, self.tray_target(shape, size, grasp)[0], opening=grasp.opening)
         grasping.lift_off(env)
         base.drive_segment(env, self.standoff(work))
+        if not grasp.top:
+            return grasping.put_down(env, self.tray_target(shape, size, grasp)[0], lift=False, opening=grasp.opening)
         return grasping.set_down_from_above(env, *self.tray_target(shape, size, grasp), grasp.opening)
 
     def let_go(self, grasp: grasps.Grasp) -> None:
@@ -126,7 +136,7 @@ class Hand:
         """Where the base stands to set an item down at ``target``: the location's work pose ``work``,
         or, into a cabinet level, farther back so the arm goes in almost straight (bent at the elbow,
         it would put the elbow or the forearm on the shelf board above or below)."""
-        if region.relation != "inside":
+        if not through_front(self.env, region):
             return work
         c, s_ = math.cos(work[2]), math.sin(work[2])
         along = (target[0] - work[0]) * c + (target[1] - work[1]) * s_
@@ -153,10 +163,14 @@ class Hand:
         # Onto an open surface: in high over it, then down.
         # Held from the side onto an open surface: in over it at a height clear of what stands there
         # (level and low, the hand would sweep the neighbours of a crowded table), then down.
-        if region.relation == "inside":
+        front = through_front(self.env, region)
+        if front:
             back, up = 0.1, INSERT_ABOVE
         else:
             back, up = (0.05, grasping.TOP_RISE) if grasp.top else (0.05, SIDE_RISE)
+            if region.relation == "inside":  # down into a basin: the item carried in clear of its rim
+                rim = self.env.home.furniture_by_id(region.furniture).size[2]
+                up = max(up, rim + RIM_CLEARANCE - region.floor_z)
         pre = kinematics.side_approach_from(work, target, back, up)
         u, v, z = kinematics.to_base(work, pre)
         wrist = z + (robot_model.HAND if grasp.top else 0.0)
@@ -172,7 +186,7 @@ class Hand:
                                        near=float(env.data.ctrl[actuation.actuator(env, robot_model.ARM_JOINTS[-1])]))
         # Into a cabinet level far below the lowest shoulder, the elbow goes low: the upper arm steep
         # outside, the forearm level under the shelf board above.
-        low = region.relation == "inside" and kinematics.SHOULDER[1] + robot_model.TORSO_RANGE[0] - wrist > LOW_SHELF
+        low = front and kinematics.SHOULDER[1] + robot_model.TORSO_RANGE[0] - wrist > LOW_SHELF
         elbow = "low" if low else None
         if not (grasping.lift_off(env) and arm.reach(env, kinematics.base_point(standoff, u, v, z), 0.8,
                                                      torso=torso, roll=roll, elbow=elbow) < 0.05):
@@ -187,7 +201,7 @@ class Hand:
         if grasp.top:
             # Pointing down, the fingers reach down beside the object: straight up off it first (as far
             # as a shelf above leaves room), then back; sideways, they would drag it along.
-            top = region.floor_z + 2 * region.half_extents[2] if region.relation == "inside" else math.inf
+            top = region.floor_z + 2 * region.half_extents[2] if front else math.inf
             up = min(grasps.TOP_DEPTH + 0.03, top - (target[2] + robot_model.HAND + 0.05))
             if up > 0.0:
                 arm.reach(env, (target[0], target[1], target[2] + up), 0.4)

@@ -38,7 +38,7 @@ import numpy as np
 from reasoner.execution import checks, grasps
 from reasoner.execution.action_log import ActionLog
 from reasoner.execution.free_place import DROP, GeometryMap, free_place_pose, geometry_of, object_yaw
-from reasoner.execution.handling import Hand
+from reasoner.execution.handling import Hand, through_front
 from reasoner.execution.motions import actuation, arm, base, doors, grasping, kinematics, stance
 from reasoner.execution.statemachine import Outcome
 from sim import robot as robot_model
@@ -272,8 +272,8 @@ class MujocoExecutor:
             return self._fail(Outcome.EXECUTION_FAILED, f"{grasp.kind.value} grasp missed")
         ok = self.hand.onto_tray(item, shape, size, grasp, work)
         if not ok and env.held == item:  # could not reach the tray: set it back where it was
+            base.drive_segment(env, work)
             if grasp.top:
-                base.drive_segment(env, work)
                 grasping.set_down_from_above(env, seen, self.hand.closing_now(), grasp.opening)
             else:
                 grasping.put_down(env, seen, opening=grasp.opening)
@@ -300,16 +300,17 @@ class MujocoExecutor:
         shape, size, grasp = self.hand.shape(item)
         h = grasps.footprint(shape, size)[2] / 2
         room = 2 * region.half_extents[2]
-        if region.relation == "inside" and grasps.headroom(grasp, shape, size) > room:
+        front = through_front(env, region)
+        if front and grasps.headroom(grasp, shape, size) > room:
             return self._fail(Outcome.PRECONDITION_FAILED, f"{spot} is {room:.2f} m high: no room above {item} for "
                               f"the hand ({grasp.kind.value} grasp needs {grasps.headroom(grasp, shape, size):.2f} m)")
         pose = free_place_pose(env, spot, item, self.hand.geometry, turnable=grasp.top,
-                               into=grasp.top and region.relation == "inside")
+                               into=grasp.top and front)
         if pose is None:
             seen = checks.objects_in(env, region, exclude=(item,))
             return self._fail(Outcome.PRECONDITION_FAILED, f"{spot} occupied (no room left beside {', '.join(seen)})")
         target = (pose.x, pose.y, pose.z + grasp.hold + DROP)
-        if region.relation == "inside":  # into a cabinet level: straight in through its front
+        if front:  # into a cabinet level: straight in through its front
             work = self.hand.place_work_pose(self._work_pose(location) or env.base_pose(), region, target, grasp)
         else:  # onto an open surface: from whichever side of the furniture reaches the free place
             found = self._stance_for(location, spot, (pose.x, pose.y, pose.z), lambda _pose: grasp, lift=DROP)

@@ -106,7 +106,11 @@ def _approaches(env: HomeEnv, target: Sequence[float]) -> list[tuple[float, floa
         ahead = base_point(pose, TRAY_AHEAD, TRAY[1], high)
         # Then back past the edge before going down (nearer the torso the level hand reaches lower).
         mid = base_point(pose, TRAY_AHEAD - 0.08, TRAY[1], max(min(high, 0.9), target[2] + TRAY_RISE))
-        return [ahead, mid, (target[0], target[1], target[2] + TRAY_RISE)]
+        # Then over the spot, higher than just above it, and straight down: on the slant from ``mid``
+        # to just above the spot, the palm dipped into a tall object standing on the tray (a vase,
+        # 0.25 m, knocked over the front rim). Straight over it at ``mid``'s height is out of reach.
+        over = (target[0], target[1], target[2] + 2 * TRAY_RISE)
+        return [ahead, mid, over, (target[0], target[1], target[2] + TRAY_RISE)]
     return [_side_approach(env, target, 0.1, 0.1), _side_approach(env, target, 0.08, 0.0)]
 
 
@@ -134,12 +138,25 @@ def via(env: HomeEnv, target: Sequence[float], *, duration: float = 0.5) -> bool
     legs = [(points[0], 0.8)] + [(p, 0.4) for p in points[1:]] + [(target, duration)]
     for k, (point, t) in enumerate(legs):
         # The tray's first via point is out ahead of the base: any torso height will do there.
-        if reach(env, point, t, torso=None if k == 0 else torso) == math.inf:
+        if reach(env, point, t, torso=None if k == 0 else torso) == math.inf and \
+                not _reach_around(env, point, t, None if k == 0 else torso):
             # A via point at the edge of the arm's range (a wrist at its limit) is passed by: the
             # line on to the next one is tried from where the hand is. The target itself is not.
             if k == len(legs) - 1 or (k == 0 and not _over_base(env, target)):
                 return False
     return True
+
+
+def _reach_around(env: HomeEnv, point: Sequence[float], duration: float, torso: float | None) -> bool:
+    """``point`` along two straight lines where the one straight line to it leaves the arm's range:
+    down (or up) to its height first, then across; else across first, then down. Near the torso a
+    level hand reaches low only close in, so the slant from out ahead down to a spot on the tray can
+    pass out of range where each of the two legs is in it."""
+    here = env.grasp_site_pose()[0]
+    for corner in ((here[0], here[1], point[2]), (point[0], point[1], here[2])):
+        if reach(env, corner, duration / 2, torso=torso) < math.inf:
+            return reach(env, point, duration / 2, torso=torso) < math.inf
+    return False
 
 
 def back_off(env: HomeEnv, target: Sequence[float]) -> None:

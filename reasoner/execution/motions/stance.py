@@ -32,11 +32,12 @@ OPEN_EDGE = 0.06
 MARGIN = 0.01
 
 
-def _open_sides(f: Furniture, region: Region) -> Iterator[tuple[tuple[float, float], tuple[float, float], float]]:
+def _open_sides(f: Furniture, region: Region, front_only: bool) -> Iterator[tuple[tuple[float, float], tuple[float, float], float]]:
     """The sides of the furniture's footprint the region is reached over: each one's middle, outward
     normal and half length. A surface on top is reached over every side it comes up to (within
     ``OPEN_EDGE``: nothing of the furniture, an armrest or a backrest, rises between); a level
-    inside only through the front, the side the approach pose faces."""
+    inside, ``front_only`` (a board above it), through the front, the side the approach pose faces; a
+    basin open above (a sink's), over every side, its rims as high as the furniture."""
     x, y, yaw = f.pose
     c, s = math.cos(yaw), math.sin(yaw)
     hw, hd = f.size[0] / 2, f.size[1] / 2
@@ -52,7 +53,7 @@ def _open_sides(f: Furniture, region: Region) -> Iterator[tuple[tuple[float, flo
         front = (0, 1 if av > 0 else -1) if abs(av) / hd >= abs(au) / hw else (1 if au > 0 else -1, 0)
     for (nu, nv), half, depth, gap in (((0, -1), hw, hd, hd + (cv - hv)), ((0, 1), hw, hd, hd - (cv + hv)),
                                        ((1, 0), hd, hw, hw - (cu + hu)), ((-1, 0), hd, hw, hw + (cu - hu))):
-        if region.relation == "inside" and (nu, nv) != front or region.relation != "inside" and gap > OPEN_EDGE:
+        if front_only and (nu, nv) != front or region.relation != "inside" and gap > OPEN_EDGE:
             continue
         nx, ny = c * nu - s * nv, s * nu + c * nv
         yield (x + nx * depth, y + ny * depth), (nx, ny), half
@@ -74,7 +75,7 @@ def stances(env: HomeEnv, region: Region, point: Sequence[float], near: Pose | N
     furniture = env.home.furniture_by_id(region.furniture)
     gaps = tuple(dict.fromkeys(g for g in (_approach_gap(furniture), *GAPS) if g is not None))
     ranked: list[tuple[tuple[float, ...], Pose]] = []
-    for (cx, cy), (nx, ny), half in _open_sides(furniture, region):
+    for (cx, cy), (nx, ny), half in _open_sides(furniture, region, not env.home.open_above(region)):
         tx, ty = -ny, nx  # along the side
         along = (point[0] - cx) * tx + (point[1] - cy) * ty
         inward = -((point[0] - cx) * nx + (point[1] - cy) * ny)  # how far in from this side

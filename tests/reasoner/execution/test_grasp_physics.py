@@ -19,6 +19,10 @@ EPISODES = {
     "bowl_1": ("coffee_table_top", "dining_table_top", "wide"),
     "book_1": ("dining_table_top", "bookshelf_level_2", "top"),
     "cup_1": ("coffee_table_top", "counter_top", "side"),
+    # Down into the sink's basin from above (a level inside, but open at the top), over its front rim.
+    "spoon_1": ("coffee_table_top", "sink_basin", "top"),
+    # Tall and wide: taken off the tray from straight above, the palm clear of its top.
+    "vase_1": ("sofa_seat", "dining_table_top", "wide"),
 }
 
 
@@ -52,6 +56,9 @@ OUT_OF_REACH = {
     "bowl_1": ("sofa_seat", (0.68, 0.2), "cupboard_shelf_1"),
     # The far side of the dining table; too big to sit between the tray's rims, it rides on them.
     "baseball_glove_1": ("dining_table_top", (0.48, 0.22), "sofa_seat"),
+    # The back of the counter's end by the sink: from a stance close to the counter, the elbow would
+    # push against its edge while the hand lowers the orange onto the tray.
+    "orange_1": ("counter_top", (0.56, 0.18), "dining_table_top"),
 }
 
 

@@ -59,4 +59,21 @@ def lookalike_classes(d: Detections, pairs: tuple[np.ndarray, np.ndarray] | None
     return out
 
 
-__all__ = ["SAME_SPOT", "MIN_LOOKALIKE", "close_pairs", "lookalike_classes"]
+def outvoted(d: Detections, pairs: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """(n,) True for a detection that its own patrol saw more often as another class at its spot (within
+    ``SAME_SPOT``): one view of a cake that called it a donut, two that called it a cake. A spot seen as
+    often as each of two classes stays both."""
+    i, j = close_pairs(d) if pairs is None else pairs
+    counts: list[dict[str, int]] = [{} for _ in range(len(d))]
+    for a, b in zip(i.tolist(), j.tolist()):
+        counts[a][d.classes[b]] = counts[a].get(d.classes[b], 0) + 1
+        counts[b][d.classes[a]] = counts[b].get(d.classes[a], 0) + 1
+    out = np.zeros(len(d), dtype=bool)
+    for k, seen in enumerate(counts):
+        if seen:
+            own = 1 + seen.get(d.classes[k], 0)
+            out[k] = any(n > own for c, n in seen.items() if c != d.classes[k])
+    return out
+
+
+__all__ = ["SAME_SPOT", "MIN_LOOKALIKE", "close_pairs", "lookalike_classes", "outvoted"]

@@ -21,7 +21,7 @@ from kb.store import Store
 from reasoner.placement.locator import Locator
 from reasoner.placement.patrols import find_patrol, patrols
 from reasoner.placement.places import stored_models, stored_places
-from reasoner.placement.lookalikes import MIN_LOOKALIKE, SAME_SPOT, lookalike_classes
+from reasoner.placement.lookalikes import MIN_LOOKALIKE, SAME_SPOT, lookalike_classes, outvoted
 from reasoner.placement.samples import Detections, class_samples, detections
 from reasoner.semantic.containment import SAME_OBJECT, merge_sightings
 
@@ -240,11 +240,19 @@ class MisplacedContext:
     def region_days(self, cls: str, context: str | None = None) -> dict[str, int]:
         """Region IRI -> on how many distinct days memory saw ``cls`` there, within the models' window and
         without the excluded patrol (every class at once, on first use: one vectorised box test); with
-        ``context`` (a key such as "Morning-Weekday"), only the detections made in that context."""
+        ``context`` (a key such as "Morning-Weekday"), only the detections made in that context.
+
+        A detection its own patrol outvoted (`lookalikes.outvoted`: the spot seen more often as a
+        look-alike) counts for no day: the cakes kept on the dining table, now and then reported as a
+        donut, made the table a region donuts are seen in, and a donut really left there went unflagged."""
         if not hasattr(self, "_days_by_class"):
             days: dict[str, dict[str, set[int]]] = {}
             self._region_of: dict[str, tuple[list, np.ndarray]] = {}
-            for c, data in class_samples(self.store, memory=self.memory(), exclude_episode=self.excluded).items():
+            memory = self.memory()
+            keep = ~outvoted(memory)
+            memory = Detections(memory.classes[keep], memory.points[keep], memory.seconds[keep], memory.graphs[keep],
+                                memory.episodes[keep])
+            for c, data in class_samples(self.store, memory=memory, exclude_episode=self.excluded).items():
                 per = days.setdefault(c, {})
                 regions = [r for r, _ in self.locator.regions(data.points)]
                 self._region_of[c] = (regions, data.seconds)

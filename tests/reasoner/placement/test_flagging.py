@@ -110,3 +110,19 @@ def test_held_out_contexts_are_per_patrol(memory):
     assert held is not ctx and held.excluded == last and held.without(last) is held
     assert held.without(before) is ctx.without(before) and ctx.without(before).excluded == before
     assert ctx.without("https://example.org/no-such-patrol") is ctx  # not in memory: the stored facts
+
+
+def test_a_look_alike_outvoted_at_its_spot_is_no_sighting_of_its_class():
+    """One view calls the cake on the table a donut, two call it a cake: that donut is the detector's
+    confusion, and no day donuts were seen on the table. A spot seen once as each stays both."""
+    from reasoner.placement.lookalikes import outvoted
+    from reasoner.placement.samples import Detections
+
+    t = "https://w3id.org/tidykb/ontology#"
+    rows = [("Cake", (1.0, 1.0, 0.8), "p1"), ("Cake", (1.01, 1.0, 0.8), "p1"), ("Donut", (1.0, 1.02, 0.8), "p1"),
+            ("Cake", (1.0, 1.0, 0.8), "p2"), ("Donut", (1.0, 1.01, 0.8), "p2"),  # one each: undecided
+            ("Donut", (1.0, 1.0, 0.8), "p3"),  # another patrol: not outvoted by p1's cakes
+            ("Cup", (3.0, 1.0, 0.8), "p1")]
+    d = Detections(np.array([t + c for c, _, _ in rows]), np.array([p for _, p, _ in rows], dtype=float),
+                   np.arange(len(rows), dtype=float), np.array(["g"] * len(rows)), np.array([e for *_, e in rows]))
+    assert outvoted(d).tolist() == [False, False, True, False, False, False, False]

@@ -82,20 +82,31 @@ class FitSummary:
 
 
 def _places(mix, samples: ClassSamples, min_weight: float, min_days: int,
-            max_spread: float = MAX_PLACE_SPREAD) -> np.ndarray:
+            max_spread: float = MAX_PLACE_SPREAD, regions: np.ndarray | None = None) -> np.ndarray:
     """The components of a mixture that are places: weight at least ``min_weight``, detections (each
     assigned to its most responsible component) from at least ``min_days`` distinct days, and no axis
     with a standard deviation above ``max_spread``. One patrol's sightings of an object left somewhere
     odd are not a place, however many views saw it; nor is a component BIC spends on the scattered
     sightings of odd spots all over the home (metres wide): kept, it makes everywhere a little usual
-    and hides every misplaced object within it."""
+    and hides every misplaced object within it.
+
+    ``regions`` (the semantic-map region of each sample, "" outside every region): the days are counted
+    in one region, the component's best: a place is where the class is kept, seen there on ``min_days``
+    days. A component BIC lays over the sightings of one day on the desk and a few strays of other days
+    elsewhere is no place; kept, it makes the desk a region the class is kept in, and a backpack really
+    left there is excused."""
     from reasoner.placement.probability import log_density
 
     logp = np.stack([np.log(w) + log_density(np.ones(1), mu[None], cov[None], samples.points)
                      for w, mu, cov in zip(mix.weights, mix.means, mix.covariances)])
     owner = np.argmax(logp, axis=0)
     day = (samples.seconds // 86400).astype(np.int64)
-    days = np.array([len(np.unique(day[owner == k])) for k in range(mix.n_components)])
+    if regions is None:
+        days = np.array([len(np.unique(day[owner == k])) for k in range(mix.n_components)])
+    else:
+        regions = np.asarray(regions, dtype=str)
+        days = np.array([max((len(np.unique(day[(owner == k) & (regions == r)])) for r in np.unique(regions[owner == k])),
+                             default=0) for k in range(mix.n_components)])
     spread = np.sqrt(np.linalg.eigvalsh(mix.covariances).max(axis=1))
     return np.flatnonzero((mix.weights >= min_weight) & (days >= min_days) & (spread <= max_spread))
 
@@ -118,9 +129,11 @@ class FittedPlaces:
 
 def fit_places(data: dict[str, ClassSamples], *, engine: str = "fast", seed: int = 0, half_life: float | None = None,
                ref: float | None = None, max_components: int = MAX_COMPONENTS, min_weight: float = MIN_WEIGHT,
-               min_days: int = MIN_CLUSTER_DAYS, reg_covar: float = REG_COVAR, device=None) -> dict[str, FittedPlaces]:
+               min_days: int = MIN_CLUSTER_DAYS, reg_covar: float = REG_COVAR, device=None,
+               locator: Locator | None = None) -> dict[str, FittedPlaces]:
     """Class IRI -> its lowest-BIC mixture and places, for every class with enough samples. ``half_life``
-    (days) weights each sample by its age before ``ref`` (POSIX seconds; default the newest sample)."""
+    (days) weights each sample by its age before ``ref`` (POSIX seconds; default the newest sample).
+    ``locator`` (the semantic map): a place's days are counted in one region (`_places`)."""
     from reasoner.placement import fit_placements, half_life_weights
 
     weights = None
@@ -129,9 +142,15 @@ def fit_places(data: dict[str, ClassSamples], *, engine: str = "fast", seed: int
         weights = {c: half_life_weights(s.seconds, half_life, now=ref) for c, s in data.items()}
     fitted = fit_placements({c: s.points for c, s in data.items()}, weights=weights, engine=engine, seed=seed,
                             max_components=max_components, reg_covar=reg_covar, device=device)
+    regions: dict[str, np.ndarray] = {}
+    if locator is not None and locator.boxes.iris and fitted:
+        names = sorted(fitted)
+        where = iter(locator.regions(np.concatenate([data[c].points for c in names])))
+        regions = {c: np.array([r or "" for r, _ in (next(where) for _ in range(len(data[c])))], dtype=str)
+                   for c in names}
     out = {}
     for c in sorted(fitted):
-        keep = _places(fitted[c], data[c], min_weight, min_days)
+        keep = _places(fitted[c], data[c], min_weight, min_days, regions=regions.get(c))
         if not len(keep):  # a model keeps at least its heaviest cluster
             keep = np.array([int(np.argmax(fitted[c].weights))])
         out[c] = FittedPlaces(fitted[c], keep)
@@ -175,9 +194,10 @@ def learn_placements(store: Store, *, engine: str = "fast", k: int = DEFAULT_K, 
     data = class_samples(store, since=since, until=until)
     steps["samples"] = time.perf_counter() - t
     t = time.perf_counter()
+    locator = Locator(store, tolerance=DEFAULT_TOLERANCE)
     places = fit_places(data, engine=engine, seed=seed, half_life=half_life,
                         ref=utc(until).timestamp() if until is not None else None, max_components=max_components,
-                        min_weight=min_weight, min_days=min_days, reg_covar=reg_covar, device=device)
+                        min_weight=min_weight, min_days=min_days, reg_covar=reg_covar, device=device, locator=locator)
     steps["fit"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -197,7 +217,7 @@ def learn_placements(store: Store, *, engine: str = "fast", k: int = DEFAULT_K, 
     kept = {c: places[c].keep for c in classes}
     # One region lookup for every kept mean of every class (one box query, one vectorised test).
     all_means = np.concatenate([fitted[c].means[kept[c]] for c in classes]) if classes else np.zeros((0, 3))
-    where = Locator(store, tolerance=DEFAULT_TOLERANCE).regions(all_means) if len(all_means) else []
+    where = locator.regions(all_means) if len(all_means) else []
     steps["regions"] = time.perf_counter() - t
 
     t = time.perf_counter()

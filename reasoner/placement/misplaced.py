@@ -291,7 +291,7 @@ class MisplacedContext:
             from reasoner.placement.context import choose_context
 
             data = class_samples(self.store, memory=self.memory(), exclude_episode=episode)
-            places = fit_places(data)
+            places = fit_places(data, locator=self.locator)
             means = {c: f.mixture.means[f.keep] for c, f in places.items()}  # type: ignore[attr-defined]
             flat = [m for c in places for m in means[c]]
             regions = iter(self.locator.regions(flat) if flat else [])

@@ -126,3 +126,23 @@ def test_a_look_alike_outvoted_at_its_spot_is_no_sighting_of_its_class():
     d = Detections(np.array([t + c for c, _, _ in rows]), np.array([p for _, p, _ in rows], dtype=float),
                    np.arange(len(rows), dtype=float), np.array(["g"] * len(rows)), np.array([e for *_, e in rows]))
     assert outvoted(d).tolist() == [False, False, True, False, False, False, False]
+
+
+def test_a_place_is_seen_on_enough_days_in_one_region():
+    """A component over one day's sightings on the desk and two strays of other days on the floor beside
+    it spans three days, but the desk saw the class on one: no place. Three days on the sofa are."""
+    from types import SimpleNamespace
+
+    from reasoner.placement.facts import _places
+    from reasoner.placement.samples import ClassSamples
+
+    day = 86400.0
+    points = np.array([[7.8, 2.5, 0.95]] * 4 + [[7.9, 2.9, 0.2], [7.6, 2.9, 0.2]] + [[6.0, 0.5, 0.6]] * 3)
+    seconds = np.array([5 * day] * 4 + [2 * day, 9 * day] + [1 * day, 3 * day, 6 * day])
+    regions = np.array(["desk_top"] * 4 + ["home"] * 2 + ["sofa_seat"] * 3)
+    mix = SimpleNamespace(n_components=2, weights=np.array([0.6, 0.4]),
+                          means=np.array([[7.8, 2.6, 0.7], [6.0, 0.5, 0.6]]),
+                          covariances=np.array([np.diag([0.02, 0.04, 0.1]), np.diag([0.01, 0.01, 0.01])]))
+    samples = ClassSamples(points, seconds, np.zeros(len(points), dtype=int), ("g",))
+    assert _places(mix, samples, 0.05, 3).tolist() == [0, 1]  # days counted anywhere
+    assert _places(mix, samples, 0.05, 3, regions=regions).tolist() == [1]

@@ -124,6 +124,10 @@ class Hand:
         """After a miss: open the fingers as wide as they came in (closed on a wide object, the normal
         opening would still hold it, and drag it along), then tuck."""
         actuation.gripper(self.env, max(grasp.opening, robot_model.GRIPPER_OPEN), 0.15)
+        # Straight up off it first: tucking from down beside it, the fingers dragged a knife off the
+        # coffee table.
+        site = self.env.grasp_site_pose()[0]
+        arm.reach(self.env, site + np.array([0.0, 0.0, grasping.TOP_RISE]), 0.3)
         arm.tuck(self.env)
         actuation.gripper(self.env, robot_model.GRIPPER_OPEN, 0.1)
 

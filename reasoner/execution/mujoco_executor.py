@@ -104,6 +104,7 @@ class MujocoExecutor:
         self.forced = dict(forced or {})
         self.carrying: str | None = None  # the item on the tray
         self._belief: dict[str, np.ndarray] = {}  # where the robot believes each item is
+        self._missed_from: dict[str, list] = {}  # item -> base poses a grasp of it missed from
         self._note = ""
         self.injected: list[str] = []
 
@@ -150,11 +151,13 @@ class MujocoExecutor:
         pitch = math.pi / 2 if grasp.top else 0.0
         return all(kinematics.solve_level(pose, p, pitch=pitch) is not None for p in legs)
 
-    def _stance_for(self, location: str, spot: str, centre, choose: Callable[[tuple], grasps.Grasp], lift: float = 0.0):
+    def _stance_for(self, location: str, spot: str, centre, choose: Callable[[tuple], grasps.Grasp], lift: float = 0.0,
+                    avoid=()):
         """The base pose at ``location`` to hold an object centred at ``centre`` from (the grasp
         site ``lift`` higher than the grasp holds it), and the grasp to use there (``choose(pose)``):
         the work pose when the arm reaches it from there, else the first stance around the furniture
-        (``stance.stances``) that it does; None when none does."""
+        (``stance.stances``) that it does; None when none does. Poses near one in ``avoid`` (a grasp
+        missed from there) come last."""
         work = self._work_pose(location)
         if work is None:
             work = self.env.base_pose()
@@ -163,6 +166,10 @@ class MujocoExecutor:
         # clear of an open door); the hand reaching far out to a side misses more often.
         ahead = [work] if abs(kinematics.to_base(work, centre)[1]) <= AHEAD else []
         candidates = ahead + stance.stances(self.env, self.home.region(spot), centre, near=self.env.base_pose())
+
+        def missed_from(pose) -> bool:
+            return any(math.hypot(pose[0] - a[0], pose[1] - a[1]) < 0.05 for a in avoid)
+        candidates = [p for p in candidates if not missed_from(p)] + [p for p in candidates if missed_from(p)]
         for pose in candidates:
             grasp = choose(pose)
             if self._reaches(pose, np.asarray(centre) + (0.0, 0.0, grasp.hold + lift), grasp):
@@ -259,7 +266,7 @@ class MujocoExecutor:
 
         def choose(pose) -> grasps.Grasp:  # the grasp for how the object faces the arm from ``pose``
             return grasps.choose_grasp(shape, size, kinematics.heading_to(pose, seen) - yaw)
-        found = self._stance_for(location, spot, seen, choose)
+        found = self._stance_for(location, spot, seen, choose, avoid=self._missed_from.get(item, ()))
         if found is None:
             return self._fail(Outcome.PRECONDITION_FAILED, f"{item} is out of the arm's reach from every side of {location}")
         if not self._drive_to_stance(found[0]):
@@ -269,6 +276,10 @@ class MujocoExecutor:
         seen = seen + np.array([0.0, 0.0, grasp.hold])
         if not self.hand.take(item, seen, shape, size, grasp):
             self.hand.let_go(grasp)
+            # The next attempt from another stance where there is one: IK reaching a point near the
+            # arm's limit is no promise that the hand gets there (a knife 0.48 m out on the coffee
+            # table: the fingertips stopped 1 cm above it, twice from the same pose).
+            self._missed_from.setdefault(item, []).append(work)
             return self._fail(Outcome.EXECUTION_FAILED, f"{grasp.kind.value} grasp missed")
         ok = self.hand.onto_tray(item, shape, size, grasp, work)
         if not ok and env.held == item:  # could not reach the tray: set it back where it was

@@ -82,3 +82,23 @@ def test_objects_out_of_reach_of_the_approach_pose_are_tidied_from_a_stance(obj,
             assert checks.door_shut(env, "cupboard_door")
     finally:
         env.close()
+
+
+def test_after_a_missed_grasp_the_next_comes_from_another_stance(tmp_path) -> None:
+    """A knife far out on the coffee table, within the arm's reach by IK from the table's approach pose:
+    after one missed grasp (a forced perception error) the hand pinching it there stopped a centimetre
+    above it, again and again, and tucking from there dragged it off the table. The second attempt now
+    comes from another stance, and a hand that let go rises off the table before it tucks."""
+    env = HomeEnv()
+    try:
+        z = env.home.region("coffee_table_top").floor_z + env.home.object("knife_1").kind.half_height + 0.002
+        env.place({"knife_1": ((5.968, 1.929, z), 0.0)})
+        env.forward()
+        env.settle(0.5)
+        result = tidy_in_sim(env, task_from_sim(env, {"knife_1": [("counter_top", 1.0)]}), tmp_path, forced={"grasp": 1})
+        assert result.succeeded, (result.trace, result.checks)
+        picks = [e for e in result.log if e["event"] == "action_end" and e["action"] == "pick"]
+        assert [e["outcome"] for e in picks] == ["execution_failed", "succeeded"]
+        assert math.dist(picks[0]["base"][:2], picks[1]["base"][:2]) > 0.05
+    finally:
+        env.close()

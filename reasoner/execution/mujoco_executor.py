@@ -266,11 +266,7 @@ class MujocoExecutor:
 
         def choose(pose) -> grasps.Grasp:  # the grasp for how the object faces the arm from ``pose``
             return grasps.choose_grasp(shape, size, kinematics.heading_to(pose, seen) - yaw)
-        # A stance a grasp of the item missed from twice comes last: once may be what the robot saw
-        # wrong (a perception error), twice from one pose is the arm's own (see below).
-        misses = self._missed_from.get(item, [])
-        avoid = [p for p in misses if sum(math.hypot(p[0] - q[0], p[1] - q[1]) < 0.05 for q in misses) >= 2]
-        found = self._stance_for(location, spot, seen, choose, avoid=avoid)
+        found = self._stance_for(location, spot, seen, choose, avoid=self._missed_from.get(item, ()))
         if found is None:
             return self._fail(Outcome.PRECONDITION_FAILED, f"{item} is out of the arm's reach from every side of {location}")
         if not self._drive_to_stance(found[0]):
@@ -280,11 +276,9 @@ class MujocoExecutor:
         seen = seen + np.array([0.0, 0.0, grasp.hold])
         if not self.hand.take(item, seen, shape, size, grasp):
             self.hand.let_go(grasp)
-            # After a second miss from here, the next attempt comes from another stance where there is
-            # one: IK reaching a point near the arm's limit is no promise that the hand gets there (a
-            # knife 0.48 m out on the coffee table: the fingertips stopped 1 cm above it, every time
-            # from the same pose). After one, from here again: a remote missed twice through
-            # perception errors was then missed for real from a stance far to the side.
+            # The next attempt from another stance where there is one: IK reaching a point near the
+            # arm's limit is no promise that the hand gets there (a knife 0.48 m out on the coffee
+            # table: the fingertips stopped 1 cm above it, twice from the same pose).
             self._missed_from.setdefault(item, []).append(work)
             return self._fail(Outcome.EXECUTION_FAILED, f"{grasp.kind.value} grasp missed")
         ok = self.hand.onto_tray(item, shape, size, grasp, work)

@@ -88,8 +88,7 @@ def test_a_missed_grasp_leaves_the_object_where_it_can_be_picked_again(tmp_path)
     """A knife far out on the coffee table, within the arm's reach by IK from the table's approach pose:
     after one missed grasp (a forced perception error) the hand pinching it there stopped a centimetre
     above it, again and again, and tucking from there dragged it off the table. Now a hand that let go
-    rises off the table before it tucks, and after a second miss from that pose the third attempt comes
-    from another stance."""
+    rises off the table before it tucks, and the next attempt comes from another stance."""
     env = HomeEnv()
     try:
         z = env.home.region("coffee_table_top").floor_z + env.home.object("knife_1").kind.half_height + 0.002

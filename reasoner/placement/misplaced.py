@@ -21,7 +21,7 @@ from kb.store import Store
 from reasoner.placement.locator import Locator
 from reasoner.placement.patrols import find_patrol, patrols
 from reasoner.placement.places import stored_models, stored_places
-from reasoner.placement.lookalikes import MIN_LOOKALIKE, SAME_SPOT, lookalike_classes, outvoted
+from reasoner.placement.lookalikes import MIN_LOOKALIKE, SAME_SPOT, close_pairs, lookalike_classes, outvoted
 from reasoner.placement.samples import Detections, class_samples, detections
 from reasoner.semantic.containment import SAME_OBJECT, merge_sightings
 
@@ -230,11 +230,18 @@ class MisplacedContext:
             self._memory = detections(self.store, since=since, until=until)
         return self._memory
 
+    def spot_pairs(self) -> tuple[np.ndarray, np.ndarray]:
+        """The memory's detections at one spot on one patrol (`lookalikes.close_pairs`), found once for
+        the look-alikes and for the outvoted detections alike."""
+        if not hasattr(self, "_spot_pairs"):
+            self._spot_pairs = close_pairs(self.memory())
+        return self._spot_pairs
+
     def lookalikes(self, cls: str) -> set[str]:
         """Classes memory has seen ``cls`` confused with (`lookalikes.lookalike_classes` over the models'
         window)."""
         if not hasattr(self, "_lookalikes"):
-            self._lookalikes = lookalike_classes(self.memory())
+            self._lookalikes = lookalike_classes(self.memory(), self.spot_pairs())
         return self._lookalikes.get(cls, set())
 
     def region_days(self, cls: str, context: str | None = None) -> dict[str, int]:
@@ -249,7 +256,7 @@ class MisplacedContext:
             days: dict[str, dict[str, set[int]]] = {}
             self._region_of: dict[str, tuple[list, np.ndarray]] = {}
             memory = self.memory()
-            keep = ~outvoted(memory)
+            keep = ~outvoted(memory, self.spot_pairs())
             memory = Detections(memory.classes[keep], memory.points[keep], memory.seconds[keep], memory.graphs[keep],
                                 memory.episodes[keep])
             for c, data in class_samples(self.store, memory=memory, exclude_episode=self.excluded).items():
@@ -307,6 +314,8 @@ class MisplacedContext:
             held._window, held._memory, held._base = self.window(), self.memory(), self
             if hasattr(self, "_lookalikes"):
                 held._lookalikes = self._lookalikes
+            if hasattr(self, "_spot_pairs"):
+                held._spot_pairs = self._spot_pairs
             if hasattr(self, "_patrols"):
                 held._patrols = self._patrols
             self._held_out[episode] = held

@@ -41,6 +41,8 @@ BLOCKED = 0.001
 TRAY_BACK = TRAY[0] - 0.01 - robot.TRAY_HALF[0]
 TRAY_FRONT = TRAY[0] - 0.01 + robot.TRAY_HALF[0] - 0.005
 TRAY_SIDE = robot.TRAY_HALF[1] - 0.005
+#: Room (m) a carried object keeps from the torso and the front rim where the tray's depth allows.
+TRAY_MARGIN = 0.01
 
 
 def tray_lie(length: float, width: float) -> tuple[float, float, float]:
@@ -68,8 +70,13 @@ def tray_point(env: HomeEnv, half_height: float, hold: float, underside: float =
                short: float = 0.0, depth: float = 0.0) -> tuple[float, float, float]:
     """Where the grasp site goes to stand a held object (held ``hold`` above its centre, ``short`` of
     its axis towards the torso, ``depth`` deep along the base) on the tray: its centre on the tray's
-    spot, or as near it as keeps it clear of the torso and the front rim."""
-    x = float(np.clip(TRAY[0], TRAY_BACK + depth / 2 + 0.003, max(TRAY_FRONT - depth / 2 - 0.003, TRAY_BACK + depth / 2 + 0.003)))
+    spot, or as near it as keeps it clear of the torso and the front rim: by ``TRAY_MARGIN``, or by half
+    the room left where the object nearly fills the tray's depth (a 16 cm pot set 3 mm from the front
+    rim was let go with its edge on it, by the few millimetres the hand and the base are off, and
+    tipped back against the torso)."""
+    slack = TRAY_FRONT - TRAY_BACK - depth
+    margin = min(TRAY_MARGIN, slack / 2) if slack > 0 else 0.003
+    x = float(np.clip(TRAY[0], TRAY_BACK + depth / 2 + margin, max(TRAY_FRONT - depth / 2 - margin, TRAY_BACK + depth / 2 + margin)))
     return base_point(env.base_pose(), x - short, TRAY[1], underside + half_height + hold + 0.005)
 
 

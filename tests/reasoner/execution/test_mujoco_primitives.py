@@ -72,3 +72,17 @@ def test_injected_grasp_miss_is_a_physical_miss(env) -> None:
     assert env.held is None and ex.injected == ["grasp"]
     assert checks.in_region(env.home.region("coffee_table_top"), env.object_pose("bottle_1")[0])
     env.set_gripper(robot.GRIPPER_OPEN)
+
+
+@pytest.mark.parametrize("depth", [0.04, 0.12, 0.15, 0.16, 0.175, 0.184])
+def test_what_is_set_on_the_tray_keeps_clear_of_its_front_rim_and_the_torso(env, depth) -> None:
+    """An object set down on the tray keeps ``TRAY_MARGIN`` from the torso and the front rim, or half the
+    room left where it nearly fills the tray's depth: a 16 cm pot set 3 mm from the front rim came down
+    with its edge on the rim (the hand and the base are a few millimetres off) and tipped back against
+    the torso, where the hand could not close around it again."""
+    x, y, yaw = env.base_pose()
+    point = grasping.tray_point(env, 0.1, 0.05, depth=depth)
+    u = np.cos(yaw) * (point[0] - x) + np.sin(yaw) * (point[1] - y)
+    room = min(grasping.TRAY_MARGIN, (grasping.TRAY_FRONT - grasping.TRAY_BACK - depth) / 2)
+    assert u - depth / 2 - grasping.TRAY_BACK >= room - 1e-9
+    assert grasping.TRAY_FRONT - (u + depth / 2) >= room - 1e-9

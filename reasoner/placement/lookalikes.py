@@ -3,7 +3,8 @@
 A detector reports a cup as a wine glass now and then: on one patrol, one spot is then reported as two
 classes. Two classes reported at one spot (``SAME_SPOT``) on at least ``MIN_LOOKALIKE`` patrols are
 look-alikes to this detector (`lookalike_classes`); `misplaced` takes a single sighting at a spot usual
-for a look-alike of its class for that look-alike.
+for a look-alike of its class for that look-alike, unless the look-alike is one object in this home
+(`instance_counts`) and the patrol saw it firmly elsewhere.
 
 The confusions are not taken out of the samples placement models are learned from: the places they make
 (remotes on the desk, where the mice are) are the detector's habits too, and without them every mouse
@@ -76,4 +77,28 @@ def outvoted(d: Detections, pairs: tuple[np.ndarray, np.ndarray] | None = None) 
     return out
 
 
-__all__ = ["SAME_SPOT", "MIN_LOOKALIKE", "close_pairs", "lookalike_classes", "outvoted"]
+def instance_counts(d: Detections, keep: np.ndarray | None = None, same_object: float = 0.15) -> dict[str, int]:
+    """Class IRI -> how many objects of it the home has: the most common number of objects of the class
+    (its detections of one patrol merged within ``same_object``, greedily, as `containment.merge_sightings`
+    does) over the patrols that saw it at all. ``keep`` (n,) leaves detections out (the outvoted ones: a
+    cake reported once as a donut is no second donut). A patrol misses an object now and then, and a
+    confusion adds one now and then: the most common count is neither."""
+    keep = np.ones(len(d), dtype=bool) if keep is None else keep
+    has = np.flatnonzero(keep & (d.episodes != ""))
+    if not len(has):
+        return {}
+    order = has[np.lexsort((d.classes[has], d.episodes[has]))]
+    key = np.char.add(np.char.add(d.episodes[order].astype(str), "\n"), d.classes[order].astype(str))
+    per: dict[str, dict[int, int]] = {}
+    for members in np.split(order, np.flatnonzero(key[1:] != key[:-1]) + 1):
+        firsts: list[np.ndarray] = []
+        for xyz in d.points[members]:
+            if not any(np.linalg.norm(xyz - f) < same_object for f in firsts):
+                firsts.append(xyz)
+        hist = per.setdefault(str(d.classes[members[0]]), {})
+        hist[len(firsts)] = hist.get(len(firsts), 0) + 1
+    # Ties go to the smaller count: a home is not taken to have an object it only sometimes shows.
+    return {c: max(hist, key=lambda n: (hist[n], -n)) for c, hist in per.items()}
+
+
+__all__ = ["SAME_SPOT", "MIN_LOOKALIKE", "close_pairs", "lookalike_classes", "outvoted", "instance_counts"]

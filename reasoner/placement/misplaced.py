@@ -21,7 +21,8 @@ from kb.store import Store
 from reasoner.placement.locator import Locator
 from reasoner.placement.patrols import find_patrol, patrols
 from reasoner.placement.places import stored_models, stored_places
-from reasoner.placement.lookalikes import MIN_LOOKALIKE, SAME_SPOT, close_pairs, lookalike_classes, outvoted
+from reasoner.placement.lookalikes import (MIN_LOOKALIKE, SAME_SPOT, close_pairs, instance_counts, lookalike_classes,
+                                           outvoted)
 from reasoner.placement.samples import Detections, class_samples, detections
 from reasoner.semantic.containment import SAME_OBJECT, merge_sightings
 
@@ -82,6 +83,26 @@ def _seen_as_other(group: list[_Sighting], groups: list[list[_Sighting]]) -> boo
             continue
         if (np.linalg.norm(np.mean([s.position for s in other], axis=0) - pos) < SAME_SPOT
                 and sum(s.confidence for s in other) > mine):
+            return True
+    return False
+
+
+def _seen_firmly_elsewhere(cls: str, group: list[_Sighting], groups: list[list[_Sighting]]) -> bool:
+    """The patrol saw an object of ``cls`` away from ``group`` (beyond ``SAME_OBJECT``) firmly: from two
+    views, or from one more confident than ``group``'s best, at a spot it saw as no other class. The
+    home's one laptop seen so beside a keyboard on the sofa: that keyboard is no misread laptop. Seen once,
+    less surely, a look-alike may itself be the misread one (a donut on the counter reported as the cake
+    while the cake in the fridge is reported as a donut)."""
+    pos = np.mean([s.position for s in group], axis=0)
+    own = max(s.confidence for s in group)
+    centres = [np.mean([s.position for s in g], axis=0) for g in groups]
+    for g, c in zip(groups, centres):
+        if g[0].cls != cls or np.linalg.norm(c - pos) < SAME_OBJECT:
+            continue
+        best = max(s.confidence for s in g)
+        if best < MIN_CONFIDENCE or (len(g) < 2 and best <= own):
+            continue
+        if not any(h[0].cls != cls and np.linalg.norm(d - c) < SAME_SPOT for h, d in zip(groups, centres)):
             return True
     return False
 
@@ -244,6 +265,17 @@ class MisplacedContext:
             self._lookalikes = lookalike_classes(self.memory(), self.spot_pairs())
         return self._lookalikes.get(cls, set())
 
+    def instances(self, cls: str) -> int:
+        """How many objects of ``cls`` the home has, by memory without the excluded patrol
+        (`lookalikes.instance_counts`, outvoted detections left out); 0 for a class never seen."""
+        if not hasattr(self, "_instances"):
+            memory = self.memory()
+            keep = ~outvoted(memory, self.spot_pairs())
+            if self.excluded is not None:
+                keep &= memory.episodes != self.excluded
+            self._instances = instance_counts(memory, keep, SAME_OBJECT)
+        return self._instances.get(cls, 0)
+
     def region_days(self, cls: str, context: str | None = None) -> dict[str, int]:
         """Region IRI -> on how many distinct days memory saw ``cls`` there, within the models' window and
         without the excluded patrol (every class at once, on first use: one vectorised box test); with
@@ -360,7 +392,9 @@ def misplaced(store: Store, *, below: float = MISPLACED_BELOW, patrol: str | Non
       such as forks on the dining table at lunch; a misplaced object is put away within a day or so);
     * ``lookalikes``: it was seen once, at a spot usual for a class memory has seen this one confused
       with (`MisplacedContext.lookalikes`: a hair drier reported as a toothbrush where hair driers are
-      kept); an object reported as the same class from two views is taken at its word.
+      kept), unless the home has one object of that class (`MisplacedContext.instances`) and the patrol
+      saw it firmly elsewhere (`_seen_firmly_elsewhere`: the laptop beside a keyboard left on the sofa);
+      an object reported as the same class from two views is taken at its word.
     ``held_out``: when the stored models were learned from the patrol itself (the demo learns from all
     of memory, its latest patrol included), the patrol is judged by the facts learned without it
     (`MisplacedContext.without`); given ``models`` are used as they are.
@@ -399,8 +433,10 @@ def misplaced(store: Store, *, below: float = MISPLACED_BELOW, patrol: str | Non
         elif by_region and rests is not None and (rests in usual.get(cls, ())
                                                   or ctx.region_days(cls, keys.get(cls)).get(rests, 0) >= min_days):
             continue
-        if lookalikes and len(g) == 1 and any(other in models and models[other].probability(pos.reshape(1, 3))[0] >= below
-                              for other in ctx.lookalikes(cls)):
+        if lookalikes and len(g) == 1 and any(
+                other in models and models[other].probability(pos.reshape(1, 3))[0] >= below
+                and not (ctx.instances(other) == 1 and _seen_firmly_elsewhere(other, g, groups))
+                for other in ctx.lookalikes(cls)):
             continue  # usual for a class the detector takes this one for: most likely that object
         out.append(Misplaced(cls, (float(pos[0]), float(pos[1]), float(pos[2])), p,
                              tuple(s.detection for s in g), g[0].obj, region, label, keys.get(cls), ratio))

@@ -146,3 +146,47 @@ def test_a_place_is_seen_on_enough_days_in_one_region():
     samples = ClassSamples(points, seconds, np.zeros(len(points), dtype=int), ("g",))
     assert _places(mix, samples, 0.05, 3).tolist() == [0, 1]  # days counted anywhere
     assert _places(mix, samples, 0.05, 3, regions=regions).tolist() == [1]
+
+
+def test_a_home_has_as_many_objects_of_a_class_as_its_patrols_see_most_often():
+    """One laptop: seen alone on most patrols, with a second (a keyboard reported as a laptop) on one;
+    a patrol that saw none does not count; a detection left out (outvoted) makes no object."""
+    from reasoner.placement.lookalikes import instance_counts
+    from reasoner.placement.samples import Detections
+
+    t = "https://w3id.org/tidykb/ontology#"
+    rows = [("Laptop", (1.0, 1.0, 0.8), "p1"), ("Laptop", (1.02, 1.0, 0.8), "p1"),  # two views, one laptop
+            ("Laptop", (1.0, 1.0, 0.8), "p2"), ("Laptop", (3.0, 1.0, 0.8), "p2"),  # and a misread keyboard
+            ("Laptop", (5.0, 2.0, 0.4), "p3"), ("Laptop", (1.0, 1.0, 0.8), "p4"),
+            ("Cup", (2.0, 2.0, 0.8), "p5"), ("Cup", (2.5, 2.0, 0.8), "p5"), ("Cup", (2.0, 3.0, 0.8), "p5"),
+            ("Cup", (2.0, 2.0, 0.8), "p6"), ("Cup", (2.5, 2.0, 0.8), "p6"), ("Cup", (2.0, 3.0, 0.8), "p6"),
+            ("Cup", (2.0, 2.0, 0.8), "p7"), ("Cup", (4.0, 4.0, 0.8), "p7")]
+    d = Detections(np.array([t + c for c, _, _ in rows]), np.array([p for _, p, _ in rows], dtype=float),
+                   np.arange(len(rows), dtype=float), np.array(["g"] * len(rows)), np.array([e for *_, e in rows]))
+    assert instance_counts(d) == {t + "Laptop": 1, t + "Cup": 3}
+    keep = np.ones(len(rows), dtype=bool)
+    keep[[1, 2, 3]] = False  # p2's sightings outvoted: no patrol of two laptops
+    assert instance_counts(d, keep)[t + "Laptop"] == 1
+
+
+def test_a_look_alike_seen_firmly_elsewhere_is_not_what_a_single_sighting_misread():
+    """A keyboard seen once on the sofa, where the laptop is kept: it is no misread laptop when the
+    patrol saw the laptop elsewhere from two views, or from one more confident view at a spot it saw as
+    nothing else; it may be when that laptop sighting is less sure, also seen as another class, or the
+    same spot."""
+    from reasoner.placement.misplaced import _Sighting, _seen_firmly_elsewhere
+
+    t = "https://w3id.org/tidykb/ontology#"
+
+    def group(cls, xyz, *conf):
+        return [_Sighting(f"d-{cls}-{i}", t + cls, None, xyz, c) for i, c in enumerate(conf)]
+
+    keyboard = group("Keyboard", (5.96, 0.73, 0.43), 0.90)
+    laptop = t + "Laptop"
+    assert _seen_firmly_elsewhere(laptop, keyboard, [keyboard, group("Laptop", (6.38, 0.50, 0.41), 0.99)])
+    assert _seen_firmly_elsewhere(laptop, keyboard, [keyboard, group("Laptop", (6.38, 0.50, 0.41), 0.70, 0.72)])
+    assert not _seen_firmly_elsewhere(laptop, keyboard, [keyboard, group("Laptop", (6.38, 0.50, 0.41), 0.80)])
+    assert not _seen_firmly_elsewhere(laptop, keyboard, [keyboard, group("Laptop", (6.38, 0.50, 0.41), 0.99),
+                                                         group("Book", (6.39, 0.50, 0.41), 0.90)])
+    assert not _seen_firmly_elsewhere(laptop, keyboard, [keyboard, group("Laptop", (6.00, 0.75, 0.43), 0.99)])
+    assert not _seen_firmly_elsewhere(laptop, keyboard, [keyboard, group("Laptop", (6.38, 0.50, 0.41), 0.40, 0.50)])

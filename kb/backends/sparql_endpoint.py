@@ -39,6 +39,9 @@ _VIRTUOSO_BNODE = re.compile(rb'("type"\s*:\s*"bnode"\s*,\s*"value"\s*:\s*")node
 # The header with which Virtuoso says that it cut a result at its ResultSetMaxRows (also when it holds exactly
 # that many rows: the two cannot be told apart).
 _MAX_ROWS = "X-SPARQL-MaxRows"
+# The headers with which Virtuoso says that it stopped a query at its time limit (MaxQueryExecutionTime, or the
+# request's timeout) and answered the rows it had: "S1TAT", "Returning incomplete results ...", with HTTP 200.
+_SQL_STATE, _SQL_MESSAGE = "X-SQL-State", "X-SQL-Message"
 # A query that may be paged where the server cuts its result: "#! page-by: ?var" in its text, ?var a projected
 # variable (unordered queries only: the pages come in ?var order).
 _PAGE_BY = "#! page-by:"
@@ -56,11 +59,19 @@ class ResultTruncated(StoreError):
         self.limit = limit
 
 
+class ResultIncomplete(StoreError):
+    """The server stopped a query at its time limit and answered the part it had (Virtuoso's anytime
+    queries: HTTP 200 with ``X-SQL-State: S1TAT``), which may be no rows at all."""
+
+
 class SparqlEndpointStore(Store):
     backend = "sparql-endpoint"
     journals_staging = True  # other clients may be writing: a killed one's staging graphs are found by age
 
-    def __init__(self, url: str, timeout: float = 60.0) -> None:
+    def __init__(self, url: str, timeout: float = 60.0, server_timeout_ms: int | None = None) -> None:
+        """``timeout``: seconds to wait for an answer. ``server_timeout_ms``: ask the server to stop a query
+        after this long (Virtuoso's ``timeout`` parameter; by default its MaxQueryExecutionTime holds); a
+        query it stops is refused (`ResultIncomplete`), never taken for the whole answer."""
         self.location = url.rstrip("/")
         parts = urllib.parse.urlsplit(self.location)
         if parts.path in ("", "/"):
@@ -73,6 +84,7 @@ class SparqlEndpointStore(Store):
             self.store_url = None
             self.form_posts = True
         self.timeout = timeout
+        self.server_timeout_ms = server_timeout_ms
         self.chunk = _CHUNK  # triples per INSERT DATA request; halved where the server refuses one as too large
         self.virtuoso: bool | None = None  # known from the first answer's Server header
         self._doubles: dict[str, set[str]] = {}  # query text -> the variables Virtuoso answered doubles in
@@ -104,7 +116,10 @@ class SparqlEndpointStore(Store):
     def _post(self, url: str, field: str, sparql: str, media_type: str,
               accept: str | None = None) -> tuple[bytes, Message]:
         if self.form_posts:
-            return self._request(url, urllib.parse.urlencode({field: sparql}).encode(),
+            form = {field: sparql}
+            if self.server_timeout_ms is not None and field == "query":
+                form["timeout"] = str(int(self.server_timeout_ms))
+            return self._request(url, urllib.parse.urlencode(form).encode(),
                                  "application/x-www-form-urlencoded", accept=accept)
         return self._request(url, sparql.encode(), media_type, accept=accept)
 
@@ -139,6 +154,7 @@ class SparqlEndpointStore(Store):
                 asked, exact = virtuoso.exact_numbers(sparql, found)
                 if exact:
                     result, headers = self._query(asked)
+                    self._check_complete(len(result), headers)  # type: ignore[arg-type]
         if isinstance(result, SelectResult):
             result = virtuoso.restore_exact_numbers(result, exact)
         return result
@@ -191,7 +207,15 @@ class SparqlEndpointStore(Store):
         return [q.triple for q in parse(body, format=fmt)], headers
 
     def _check_complete(self, n: int, headers: Message) -> None:
-        """Raise :class:`ResultTruncated` where the server says it cut the result at its row limit."""
+        """Raise :class:`ResultIncomplete` where the server says it stopped the query at its time limit,
+        :class:`ResultTruncated` where it cut the result at its row limit."""
+        state = headers.get(_SQL_STATE)
+        if state is not None:
+            said = " ".join((headers.get(_SQL_MESSAGE) or "").split())[:120]
+            raise ResultIncomplete(
+                f"{self.location} stopped the query at its time limit and answered only part of it ({state.strip()}: "
+                f"{said}); the answer would be incomplete: raise MaxQueryExecutionTime in the [SPARQL] section of "
+                "virtuoso.ini, or ask a narrower question")
         cap = headers.get(_MAX_ROWS)
         if cap is not None and cap.strip().isdigit() and n >= int(cap):
             raise ResultTruncated(

@@ -132,6 +132,19 @@ def test_a_cut_result_is_refused_or_paged(stores):
         remote.drop_graph(g)
 
 
+def test_a_query_stopped_at_the_time_limit_is_refused(stores):
+    """Virtuoso stops a query at its time limit (MaxQueryExecutionTime, or the request's timeout) and answers
+    HTTP 200 with the rows it had, often none, saying so only in a header: refused, never taken whole."""
+    from kb.backends.sparql_endpoint import ResultIncomplete, SparqlEndpointStore
+
+    remote, _ = stores
+    hurried = SparqlEndpointStore(remote.location, server_timeout_ms=1)
+    heavy = "SELECT (COUNT(*) AS ?n) WHERE { ?a ?b ?c . ?d ?e ?f FILTER(STR(?c) != STR(?f)) }"
+    with pytest.raises(ResultIncomplete, match="time limit"):
+        hurried.query(heavy)
+    assert remote.query("SELECT ?s WHERE { ?s ?p ?o } LIMIT 1").rows  # without a timeout: the whole answer
+
+
 def test_virtuoso_graphs_are_left_out(stores):
     remote, local = stores
     assert remote.graphs() == local.graphs()

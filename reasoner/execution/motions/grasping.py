@@ -35,6 +35,8 @@ FINGER_HALF = robot.FINGER_WIDTH / 2
 TOP_RISE = 0.12
 #: A finger stopped at least this far (m) short of where it was told to close is resting on something.
 BLOCKED = 0.001
+#: How far out ahead of the shoulder (m) the hand passes on its way over a spot to the side (`_via_front`).
+FRONT_REACH = 0.45
 
 
 #: The tray's inside (between the torso, the front rim and the side rims), in the base frame (m).
@@ -221,7 +223,7 @@ def pinch_at(env: HomeEnv, object_id: str, seen_at: Sequence[float], half_height
     above = np.asarray(seen_at, dtype=float) + np.array([0.0, 0.0, TOP_RISE])
     pose = env.base_pose()
     roll = roll_for(heading_to(pose, above), closing)
-    if reach(env, above, 0.9, pitch=math.pi / 2, roll=roll) == math.inf:
+    if reach(env, above, 0.9, pitch=math.pi / 2, roll=roll) == math.inf and not _via_front(env, above, roll):
         return False
     if reach(env, seen_at, 0.5, roll=roll_for(heading_to(pose, seen_at), closing, near=roll)) == math.inf:
         return False
@@ -229,6 +231,16 @@ def pinch_at(env: HomeEnv, object_id: str, seen_at: Sequence[float], half_height
     if not fingertips_around(env, object_id, half_height) or not fingers_blocked(env, close):
         return False
     return env.grasp(object_id, max_distance=half_height + GRASP_TOLERANCE)
+
+
+def _via_front(env: HomeEnv, above: Sequence[float], roll: float) -> bool:
+    """Straight over ``above``, pointing down, by way of a point out in front of the shoulder at its
+    height, where the one line from the side the arm unfolded to leaves the arm's range (a spot out
+    past the end of a shelf, on the side away from the one with room for the arm)."""
+    x, y, z = base_point(env.base_pose(), SHOULDER[0] + FRONT_REACH, 0.0, float(above[2]))
+    if reach(env, (x, y, z), 0.6) == math.inf:
+        return False
+    return reach(env, above, 0.6, pitch=math.pi / 2, roll=roll) < math.inf
 
 
 def lift_off(env: HomeEnv, height: float | None = None) -> bool:

@@ -84,6 +84,28 @@ def test_objects_out_of_reach_of_the_approach_pose_are_tidied_from_a_stance(obj,
         env.close()
 
 
+def test_a_pinch_beside_the_base_on_the_side_without_room_goes_by_way_of_the_front(tmp_path) -> None:
+    """A remote at the far end of the entrance shelf, by the wall, lying across the shelf: from the stance
+    beside the shelf's end the arm unfolds to the side with room (away from the wall), and the one straight
+    line from there to over the remote, the wrist turning across it, left the arm's range: two missed
+    grasps, then a pick from the front that left it off the tray. Now the hand goes out in front of the
+    shoulder first, then over it."""
+    env = HomeEnv()
+    try:
+        r = env.home.region("entrance_shelf_top")
+        h = env.home.object("remote_1").kind.half_height
+        env.place({"remote_1": (r.to_world(0.378, 0.072, r.floor_z + h + 0.002), 3.075)})
+        env.forward()
+        env.settle(0.5)
+        result = tidy_in_sim(env, task_from_sim(env, {"remote_1": [("tv_stand_top", 1.0)]}), tmp_path)
+        assert result.succeeded, (result.trace, result.checks)
+        picks = [e for e in result.log if e["event"] == "action_end" and e["action"] == "pick"]
+        assert [e["outcome"] for e in picks] == ["succeeded"], picks
+        assert all(checks.placed_checks(env, "remote_1", env.home.region("tv_stand_top"), round_=False).values())
+    finally:
+        env.close()
+
+
 def test_a_missed_grasp_leaves_the_object_where_it_can_be_picked_again(tmp_path) -> None:
     """A knife far out on the coffee table, within the arm's reach by IK from the table's approach pose:
     after one missed grasp (a forced perception error) the hand pinching it there stopped a centimetre

@@ -12,9 +12,13 @@ reported twice as a remote would be flagged (measured: precision on normal patro
 """
 from __future__ import annotations
 
+from collections import Counter
+from typing import NamedTuple
+
 import numpy as np
 
 from reasoner.placement.samples import Detections
+from reasoner.semantic.containment import merge_sightings
 
 #: Sightings of two classes this close (m) in one patrol are one object seen as two look-alikes.
 SAME_SPOT = 0.06
@@ -77,26 +81,30 @@ def outvoted(d: Detections, pairs: tuple[np.ndarray, np.ndarray] | None = None) 
     return out
 
 
-def instance_counts(d: Detections, keep: np.ndarray | None = None, same_object: float = 0.15) -> dict[str, int]:
+class _Seen(NamedTuple):  # a detection as `containment.merge_sightings` groups it
+    cls: str
+    obj: None
+    position: tuple[float, float, float]
+
+
+def instance_counts(d: Detections, keep: np.ndarray | None = None) -> dict[str, int]:
     """Class IRI -> how many objects of it the home has: the most common number of objects of the class
-    (its detections of one patrol merged within ``same_object``, greedily, as `containment.merge_sightings`
-    does) over the patrols that saw it at all. ``keep`` (n,) leaves detections out (the outvoted ones: a
-    cake reported once as a donut is no second donut). A patrol misses an object now and then, and a
-    confusion adds one now and then: the most common count is neither."""
+    (its detections of one patrol grouped as `containment.merge_sightings` groups a patrol's sightings)
+    over the patrols that saw it at all. ``keep`` (n,) leaves detections out (the outvoted ones: a cake
+    reported once as a donut is no second donut). A patrol misses an object now and then, and a confusion
+    adds one now and then: the most common count is neither."""
     keep = np.ones(len(d), dtype=bool) if keep is None else keep
     has = np.flatnonzero(keep & (d.episodes != ""))
     if not len(has):
         return {}
-    order = has[np.lexsort((d.classes[has], d.episodes[has]))]
-    key = np.char.add(np.char.add(d.episodes[order].astype(str), "\n"), d.classes[order].astype(str))
+    order = has[np.argsort(d.episodes[has], kind="stable")]
+    episodes = d.episodes[order]
     per: dict[str, dict[int, int]] = {}
-    for members in np.split(order, np.flatnonzero(key[1:] != key[:-1]) + 1):
-        firsts: list[np.ndarray] = []
-        for xyz in d.points[members]:
-            if not any(np.linalg.norm(xyz - f) < same_object for f in firsts):
-                firsts.append(xyz)
-        hist = per.setdefault(str(d.classes[members[0]]), {})
-        hist[len(firsts)] = hist.get(len(firsts), 0) + 1
+    for members in np.split(order, np.flatnonzero(episodes[1:] != episodes[:-1]) + 1):
+        groups = merge_sightings([_Seen(str(c), None, tuple(x)) for c, x in zip(d.classes[members], d.points[members])])
+        for cls, n in Counter(g[0].cls for g in groups).items():
+            hist = per.setdefault(cls, {})
+            hist[n] = hist.get(n, 0) + 1
     # Ties go to the smaller count: a home is not taken to have an object it only sometimes shows.
     return {c: max(hist, key=lambda n: (hist[n], -n)) for c, hist in per.items()}
 

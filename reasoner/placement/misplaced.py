@@ -269,12 +269,18 @@ class MisplacedContext:
         """How many objects of ``cls`` the home has, by memory without the excluded patrol
         (`lookalikes.instance_counts`, outvoted detections left out); 0 for a class never seen."""
         if not hasattr(self, "_instances"):
-            memory = self.memory()
-            keep = ~outvoted(memory, self.spot_pairs())
+            keep = ~self.outvoted()
             if self.excluded is not None:
-                keep &= memory.episodes != self.excluded
-            self._instances = instance_counts(memory, keep, SAME_OBJECT)
+                keep &= self.memory().episodes != self.excluded
+            self._instances = instance_counts(self.memory(), keep)
         return self._instances.get(cls, 0)
+
+    def outvoted(self) -> np.ndarray:
+        """(n,) over `memory`: the detections their own patrol saw more often as another class at their
+        spot (`lookalikes.outvoted`), found once for the region days and the instance counts alike."""
+        if not hasattr(self, "_outvoted"):
+            self._outvoted = outvoted(self.memory(), self.spot_pairs())
+        return self._outvoted
 
     def region_days(self, cls: str, context: str | None = None) -> dict[str, int]:
         """Region IRI -> on how many distinct days memory saw ``cls`` there, within the models' window and
@@ -288,7 +294,7 @@ class MisplacedContext:
             days: dict[str, dict[str, set[int]]] = {}
             self._region_of: dict[str, tuple[list, np.ndarray]] = {}
             memory = self.memory()
-            keep = ~outvoted(memory, self.spot_pairs())
+            keep = ~self.outvoted()
             memory = Detections(memory.classes[keep], memory.points[keep], memory.seconds[keep], memory.graphs[keep],
                                 memory.episodes[keep])
             for c, data in class_samples(self.store, memory=memory, exclude_episode=self.excluded).items():
@@ -348,6 +354,8 @@ class MisplacedContext:
                 held._lookalikes = self._lookalikes
             if hasattr(self, "_spot_pairs"):
                 held._spot_pairs = self._spot_pairs
+            if hasattr(self, "_outvoted"):
+                held._outvoted = self._outvoted
             if hasattr(self, "_patrols"):
                 held._patrols = self._patrols
             self._held_out[episode] = held

@@ -42,6 +42,12 @@ def _xy(env: HomeEnv, location: str) -> tuple[float, float]:
     return a[0], a[1]
 
 
+def region_of(env: HomeEnv, object_id: str) -> str | None:
+    """The region the object's centre lies in now, or None (on the floor, say)."""
+    position = env.object_positions()[env.object_index[object_id]]
+    return next((r.id for f in env.home.furniture for r in f.regions if checks.in_region(r, position)), None)
+
+
 def task_from_sim(env: HomeEnv, misplaced: Mapping[str, Sequence[tuple[str, float]]], *,
                   occupied: Sequence[str] = (), name: str = "sim", carrying: str | None = None,
                   close: Sequence[str] = ()) -> TidyTask:
@@ -146,14 +152,15 @@ def run_with_replans(env: HomeEnv, task: TidyTask, machine: StateMachine, execut
                 if e.step.action == "pick" and e.outcome is not Outcome.SUCCEEDED:
                     misses[e.step.args[1]] = misses.get(e.step.args[1], 0) + 1
         given_up |= {item for item, n in misses.items() if n >= PICK_ATTEMPTS and item != executor.carrying}
+        # An item knocked where no region is (off the edge, onto the floor) cannot be planned from
+        # there: it is left, and reported by the physical checks, and the others are still tidied.
+        given_up |= {item for item in candidates if item not in placed and item != executor.carrying
+                     and region_of(env, item) is None}
         todo = {k: v for k, v in candidates.items() if k not in placed and k not in given_up}
         if not todo:
             break  # nothing left to place; a door left open shows in the physical checks
-        try:
-            new = task_from_sim(env, todo, occupied=sorted(occupied), name=f"{task.name}_replan{len(runs)}",
-                                carrying=executor.carrying, close=shut)
-        except RuntimeError:  # an item fell where no region is (the floor): nothing to plan from
-            break
+        new = task_from_sim(env, todo, occupied=sorted(occupied), name=f"{task.name}_replan{len(runs)}",
+                            carrying=executor.carrying, close=shut)
         planned = plan_task(new, out_dir / f"replan{len(runs)}")
         if not planned.result.solved:
             break

@@ -123,3 +123,36 @@ def test_an_object_that_cannot_be_picked_does_not_stop_the_others(tmp_path) -> N
         assert result.checks[f"{other} at rest in dining_table_top"] and not result.succeeded
     finally:
         env.close()
+
+
+def test_an_object_knocked_onto_the_floor_does_not_stop_the_others(tmp_path, monkeypatch) -> None:
+    """The first grasp knocks its object off the table onto the floor (as a top grasp can do to a soft
+    toy): the re-perception does not find it in its region, and the replan leaves it (no region to plan
+    it from) and tidies the other object."""
+    from reasoner.execution.mujoco_executor import MujocoExecutor
+
+    env = _env({"bottle_1": ("coffee_table_top", 0.0, -0.08), "cup_1": ("coffee_table_top", 0.25, -0.08)})
+    real_pick = MujocoExecutor.pick
+    knocked: list[str] = []
+
+    def pick(self, robot, item, spot, location):
+        if not knocked:
+            knocked.append(item)
+            env.place({item: ((5.0, 1.2, env.home.object(item).kind.half_height + 0.01), 0.0)})
+            env.forward()
+            env.settle(0.3)
+            return Outcome.EXECUTION_FAILED
+        return real_pick(self, robot, item, spot, location)
+
+    monkeypatch.setattr(MujocoExecutor, "pick", pick)
+    try:
+        task = task_from_sim(env, {"bottle_1": [("dining_table_top", 0.9)], "cup_1": [("dining_table_top", 0.9)]})
+        result = tidy_in_sim(env, task, tmp_path)
+        (fallen,) = knocked
+        other = ({"bottle_1", "cup_1"} - {fallen}).pop()
+        assert len(result.runs) == 2, _steps(result)
+        assert checks.resting_in(env, other, env.home.region("dining_table_top")), _steps(result)
+        assert result.checks[f"{other} at rest in dining_table_top"]
+        assert not result.checks[f"{fallen} at rest in its goal"] and not result.succeeded
+    finally:
+        env.close()

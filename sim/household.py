@@ -24,6 +24,14 @@ SCAN_STEP = 0.005  # grid step (m) of the careful, deterministic search for a fr
 SETTLE_ATTEMPTS = 50  # fresh initial arrangements tried before anything is left off its habit regions
 
 
+class NoRoom(RuntimeError):
+    """A region that has no free spot for an object (what stands there leaves no gap it fits in)."""
+
+    def __init__(self, object_id: str, region_id: str) -> None:
+        super().__init__(f"household: no free spot for {object_id} in {region_id}")
+        self.object_id, self.region_id = object_id, region_id
+
+
 @dataclass(frozen=True)
 class Placement:
     """Where an object is: its region, centre position in the map, yaw about z, and whether it is unusual."""
@@ -293,7 +301,7 @@ class Household:
         unusual = region_id not in self.habits.regions_for(obj.coco, t)
         new = self._try_place(obj, region, unusual=unusual, tries=200) or self._scan_place(obj, region, unusual)
         if new is None:
-            raise RuntimeError(f"household: no free spot for {object_id} in {region_id}")
+            raise NoRoom(object_id, region_id)
         self.placements[object_id] = new
         self.moves.append(Move(t, object_id, current.region_id if current else None, region_id, unusual, forced=True))
         return new
@@ -303,7 +311,7 @@ class Household:
         current = self.placements.get(object_id)
         try:
             return self.force(object_id, region_id, t)
-        except RuntimeError:
+        except NoRoom:
             if current is not None:
                 self.placements[object_id] = current
                 self._occupied[current.region_id].append(self._footprint(current))

@@ -18,7 +18,7 @@ import numpy as np
 
 from sim import robot
 from sim.env import HomeEnv
-from sim.household import Habits, Household, Placement
+from sim.household import Habits, Household, NoRoom, Placement
 from sim.mcaplog import TOPIC_DOORS, DayLog
 from sim.patrol import LOCALIZATION, NS, PatrolPlan, TimedStop, compose, inverse, load_plan, timeline
 from sim.perception import Detection, Detector, Sensor, surface_points
@@ -250,25 +250,30 @@ def record_days(out_dir: str | Path, days: int = 41, seed: int = 0, mode: str = 
         date = start + timedelta(days=day)
         path = out / day_file_name(day, date)
         before = summary.detections
-        with DayLog(path) as log:
-            log.log_tf_static(_ns(date))
-            for index, (h, m) in enumerate(times):
-                t = date.replace(hour=h, minute=m)
-                if day or index:
-                    rec.household.advance(t)
-                if day == days - 1 and index == len(times) - 1:
-                    for obj, region in forced:
+        try:
+            with DayLog(path) as log:
+                log.log_tf_static(_ns(date))
+                for index, (h, m) in enumerate(times):
+                    t = date.replace(hour=h, minute=m)
+                    if day or index:
+                        rec.household.advance(t)
+                    if day == days - 1 and index == len(times) - 1:
+                        for obj, region in forced:
+                            rec.household.force(obj, region, t)
+                    while timed and timed[0][2] <= t:
+                        obj, region, _ = timed.pop(0)
                         rec.household.force(obj, region, t)
-                while timed and timed[0][2] <= t:
-                    obj, region, _ = timed.pop(0)
-                    rec.household.force(obj, region, t)
-                    context_forced.append({"patrol": f"{t:%Y-%m-%d}/{index + 1}", "object": obj, "region": region,
-                                           "timed": True})
-                if context_violations > 0 and violation_rng.random() < context_violations:
-                    made = _violate_context(rec, t, violation_rng)
-                    if made is not None:
-                        context_forced.append({"patrol": f"{t:%Y-%m-%d}/{index + 1}", **made, "timed": False})
-                rec.patrol(log, day, index, t, summary)
+                        context_forced.append({"patrol": f"{t:%Y-%m-%d}/{index + 1}", "object": obj, "region": region,
+                                               "timed": True})
+                    if context_violations > 0 and violation_rng.random() < context_violations:
+                        made = _violate_context(rec, t, violation_rng)
+                        if made is not None:
+                            context_forced.append({"patrol": f"{t:%Y-%m-%d}/{index + 1}", **made, "timed": False})
+                    rec.patrol(log, day, index, t, summary)
+        except NoRoom:
+            # A misplacement that finds no room leaves no half-written day behind it.
+            path.unlink(missing_ok=True)
+            raise
         summary.files.append(path)
         summary.per_day.append(summary.detections - before)
         if progress:

@@ -50,7 +50,8 @@ def _progress(quiet: bool):
 def run(args: argparse.Namespace) -> int:
     from kb.store import open_store
     from reasoner.demo import DEMO_MISPLACEMENT, run_demo
-    from tidykb.cli.sim import parse_misplacements
+    from sim.household import NoRoom
+    from tidykb.cli.sim import no_room, parse_misplacements
 
     out = Path(args.out)
     for name in ("grasp_failure_rate", "door_stuck_rate"):
@@ -65,6 +66,8 @@ def run(args: argparse.Namespace) -> int:
                           misplacements=misplace, objects=[obj for obj, _ in misplace],
                           progress=_progress(args.quiet), occupy=args.occupy,
                           grasp_failure_rate=args.grasp_failure_rate, door_stuck_rate=args.door_stuck_rate)
+    except NoRoom as err:
+        raise no_room(err) from None
     finally:
         if store is not None:
             store.close()

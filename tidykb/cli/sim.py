@@ -8,6 +8,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from kb.errors import InputError, UsageError
+from sim.household import NoRoom
 from tidykb.cli._common import note, open_output
 
 
@@ -94,6 +95,12 @@ def parse_timed_misplacements(items: list[str]) -> list[tuple[str, str, datetime
     return out
 
 
+def no_room(err: NoRoom) -> UsageError:
+    """The one-line error for a ``--misplace`` whose region is full when the object is put there."""
+    return UsageError(f"--misplace {err.object_id}={err.region_id}: {err.region_id} has no free spot for "
+                      f"{err.object_id} then (what stands there leaves no gap it fits in); choose another region")
+
+
 def run_record(args: argparse.Namespace) -> int:
     from sim.record import record_days
 
@@ -119,6 +126,8 @@ def run_record(args: argparse.Namespace) -> int:
                               misplacements=[(o, r, t) for o, r, t in timed if t is not None],
                               context_violations=args.context_violations,
                               progress=(lambda done, total: bar.update(1)) if bar else None)
+    except NoRoom as err:
+        raise no_room(err) from None
     finally:
         if bar:
             bar.close()

@@ -7,11 +7,14 @@ the state machine in MuJoCo physics and check the result in the physics state. T
 simulated and ingested once (they do not depend on what is left out on the last day); each case records
 its own 41 days and ingests its own last day into a copy of that store.
 
-Then multi-object episodes (five objects of different shapes at once) and failure-injection episodes
-(missed grasps, stuck doors, a target found full) over the classes' own KB-built plans.
+Then multi-object episodes (five objects of different shapes at once: the three fixed ones of ``MULTI``,
+and ``--random-multi N`` more drawn at random, a class of each of ``SHAPES`` on surfaces their classes are
+never kept on) and failure-injection episodes (missed grasps, stuck doors, a target found full) over the
+classes' own KB-built plans.
 
     .venv/bin/python benchmarks/tidy_all.py [--days 41] [--seed 0] [--classes cup book ...]
-        [--failure-episodes 100] [--multi 3] [--json out.json] [--markdown out.md] [--work DIR] [--results]
+        [--failure-episodes 100] [--multi 3] [--random-multi 0] [--json out.json] [--markdown out.md]
+        [--work DIR] [--results]
 
 A row per class: flagged (and p), planned, the goal region and its rank among the class's learned places
 (1 = most probable), executed, the physical checks, and the reason when not tidied. Totals; the goal is
@@ -47,6 +50,48 @@ MULTI = ([("cup_1", "sofa_seat"), ("book_1", "counter_top"), ("remote_1", "dinin
          [("bottle_1", "coffee_table_top"), ("knife_1", "sofa_seat"), ("donut_1", "desk_top"),
           ("clock_1", "dining_table_top"), ("sports_ball_1", "counter_top")])
 GOAL_CLASSES, GOAL_TOP2, GOAL_RECOVERY = 27, 0.9, 0.95
+#: The shapes a random multi-object episode takes one class of each of (by the grasp the geometry calls for).
+SHAPES = ("upright cylinder", "ball", "long and flat", "box", "wide")
+
+
+def shape_of(kind) -> str:
+    """Which of ``SHAPES`` an object kind is, by the grasp its geometry calls for."""
+    from reasoner.execution import grasps
+
+    grasp = grasps.choose_grasp(kind.shape, kind.size, 0.0).kind.value
+    if grasp == "wide":
+        return "wide"
+    if kind.shape == "sphere":
+        return "ball"
+    if grasp == "side":
+        return "upright cylinder" if kind.shape == "cylinder" else "box"
+    flat_and_long = kind.size[0] >= 3 * kind.size[1] and kind.size[2] <= 0.05
+    return "long and flat" if flat_and_long else "box"
+
+
+def random_episodes(n: int, seed: int) -> list[list[tuple[str, list[str]]]]:
+    """``n`` multi-object episodes drawn at random (seeded): a class of each of ``SHAPES`` (its first
+    instance, a class too long for the tray left out), each with the surfaces its class is never kept on
+    in a random order (the next is taken when one is full)."""
+    home = load_home()
+    kept = habit_regions()
+    by_shape: dict[str, list] = {}
+    for kind in sorted({o.kind for o in home.objects if o.kind.portable}, key=lambda k: k.name):
+        if max(kind.size) > 0.5:  # the umbrella: known not portable for this robot, never attempted
+            continue
+        by_shape.setdefault(shape_of(kind), []).append(kind)
+    rng = random.Random(seed)
+    out = []
+    for _ in range(n):
+        episode = []
+        for shape in SHAPES:
+            kind = rng.choice(by_shape[shape])
+            obj = next(o for o in home.objects if o.kind.name == kind.name)
+            surfaces = [x for x in SURFACES if x not in kept.get(kind.coco, set())]
+            rng.shuffle(surfaces)
+            episode.append((obj.id, surfaces))
+        out.append(episode)
+    return out
 
 
 def habit_regions() -> dict[str, set[str]]:
@@ -218,8 +263,21 @@ def failure_episodes(plans: list[tuple[str, object, dict, Path]], episodes: int,
             "classes": len({r["case"] for r in results})}
 
 
+def _random_case(work: Path, base: Path, episode: list[tuple[str, list[str]]], days: int, seed: int, progress):
+    """One random episode through the KB path: each object on the first of its surfaces with room for it
+    (the surfaces tried in turn together, as `run` does for one class); None when no combination fits."""
+    for attempt in range(max(len(s) for _, s in episode)):
+        chosen = [(o, s[min(attempt, len(s) - 1)]) for o, s in episode]
+        try:
+            return tidy_case(work, base, chosen, days, seed)
+        except RuntimeError as err:  # a surface had no free spot for one of them: the next surfaces
+            progress(f"random: {err}")
+            shutil.rmtree(work / "+".join(o for o, _ in chosen), ignore_errors=True)
+    return None
+
+
 def run(days: int = 41, seed: int = 0, classes: list[str] | None = None, failure_count: int = 100,
-        multi: int = len(MULTI), work: Path | None = None, progress=print) -> dict:
+        multi: int = len(MULTI), work: Path | None = None, progress=print, random_multi: int = 0) -> dict:
     own = work is None
     work = Path(tempfile.mkdtemp(prefix="tidy-all-")) if work is None else work
     work.mkdir(parents=True, exist_ok=True)
@@ -248,10 +306,21 @@ def run(days: int = 41, seed: int = 0, classes: list[str] | None = None, failure
             multi_rows.append({"objects": [o for o, _ in episode], "tidied": ok, "seconds": r["seconds"],
                                "reasons": {o: row["reason"] for o, row in r["rows"].items() if row["reason"]}})
             progress(f"multi {'+'.join(o for o, _ in episode)}: {len(ok)}/{len(episode)} tidied ({r['seconds']} s)")
+        random_rows = []
+        for episode in random_episodes(random_multi, seed):
+            r = _random_case(work, base, episode, days, seed, progress)
+            if r is None:
+                continue
+            ok = [o for o, row in r["rows"].items() if row.get("tidied")]
+            random_rows.append({"objects": [f"{o}={row['surface']}" for o, row in r["rows"].items()], "tidied": ok,
+                                "seconds": r["seconds"],
+                                "reasons": {o: row["reason"] for o, row in r["rows"].items() if row["reason"]}})
+            progress(f"random {' '.join(random_rows[-1]['objects'])}: {len(ok)}/{len(episode)} tidied ({r['seconds']} s)")
         failures = failure_episodes(plans, failure_count, seed) if plans and failure_count else None
         if failures:
             progress(f"failure injection: {failures['succeeded']}/{failures['episodes']}")
-        return {"rows": rows, "multi": multi_rows, "failures": failures, "seconds": round(time.perf_counter() - t0, 1),
+        return {"rows": rows, "multi": multi_rows, "random_multi": random_rows, "failures": failures,
+                "seconds": round(time.perf_counter() - t0, 1),
                 "days": days, "seed": seed}
     finally:
         if own:
@@ -284,6 +353,17 @@ def markdown(result: dict) -> str:
         for m in result["multi"]:
             lines.append(f"| {', '.join(m['objects'])} | {len(m['tidied'])}/{len(m['objects'])} | {m['seconds']} | "
                          f"{'; '.join(f'{k}: {v}' for k, v in m['reasons'].items())[:200]} |")
+    if result.get("random_multi"):
+        rm = result["random_multi"]
+        objects = sum(len(m["objects"]) for m in rm)
+        tidied = sum(len(m["tidied"]) for m in rm)
+        lines += ["", f"Random multi-object episodes (a class of each shape: {', '.join(SHAPES)}; each on a surface "
+                  f"its class is never kept on): all five tidied in {sum(len(m['tidied']) == len(m['objects']) for m in rm)} "
+                  f"of {len(rm)}; {tidied} of {objects} objects tidied ({100 * tidied / objects:.0f} %).", "",
+                  "| random episode | tidied | seconds | reasons |", "| --- | --- | --- | --- |"]
+        for m in rm:
+            lines.append(f"| {', '.join(m['objects'])} | {len(m['tidied'])}/{len(m['objects'])} | {m['seconds']} | "
+                         f"{'; '.join(f'{k}: {v}' for k, v in m['reasons'].items())[:200]} |")
     f = result["failures"]
     if f:
         lines += ["", f"Failure injection (missed grasps and stuck doors at 0.3 each, every fourth episode the goal "
@@ -302,6 +382,8 @@ def main() -> int:
     parser.add_argument("--classes", nargs="*", help="kind names (e.g. cup wine_glass); default all")
     parser.add_argument("--failure-episodes", type=int, default=100)
     parser.add_argument("--multi", type=int, default=len(MULTI), help="multi-object episodes (at most 3)")
+    parser.add_argument("--random-multi", type=int, default=0, metavar="N",
+                        help="also N multi-object episodes drawn at random (seeded by --seed): a class of each shape")
     parser.add_argument("--work", type=Path, help="keep the logs, stores and plans here")
     parser.add_argument("--json", type=Path, help="write the result as JSON")
     parser.add_argument("--markdown", type=Path, help="write the table as Markdown")
@@ -309,7 +391,7 @@ def main() -> int:
                         help="also write the table as the tidy_all section of benchmarks/results/latest.md")
     args = parser.parse_args()
     result = run(args.days, args.seed, args.classes, args.failure_episodes, args.multi, args.work,
-                 progress=lambda line: print(line, file=sys.stderr, flush=True))
+                 progress=lambda line: print(line, file=sys.stderr, flush=True), random_multi=args.random_multi)
     text = markdown(result)
     print(text)
     if args.markdown:

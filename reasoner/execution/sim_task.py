@@ -74,6 +74,9 @@ def task_from_sim(env: HomeEnv, misplaced: Mapping[str, Sequence[tuple[str, floa
         items.append(Item(obj, here_id, tuple(Candidate.from_probability(s, p) for s, p in cands),
                           home.object(obj).kind.name))
         used |= {s for s, _ in cands}
+    # A door to end shut that stands open is in the task even with nothing left to put behind it.
+    used |= {r.id for d in home.doors if d.id in close and env.door_angle(d.id) > checks.DOOR_SHUT
+             for r in home.furniture_by_id(d.furniture).regions}
     doors = {d.furniture: d for d in home.doors}
     spots, door_spots = [], {}
     for rid in sorted(used):
@@ -126,15 +129,25 @@ def run_with_replans(env: HomeEnv, task: TidyTask, machine: StateMachine, execut
                      out_dir: Path, *, max_replans: int = MAX_REPLANS) -> tuple[list[RunResult], list[list[str]]]:
     """Run the machine; on REPLAN, build the task again from the sim as it is now (items not yet
     placed, spots found occupied, doors as they are, the item on the tray, the robot where it
-    stands), plan and run that, up to ``max_replans`` times, and once more for each item given up on
-    (``PICK_ATTEMPTS`` failed picks): one object that cannot be picked up does not stop the others."""
+    stands), plan and run that. One object that cannot be tidied does not stop the others:
+
+    * the replans allowed are ``max_replans`` plus one per item of the task (each object of a
+      multi-object task may need its own recovery) and one more per item given up on;
+    * an item the robot failed to pick up ``PICK_ATTEMPTS`` times, or that was knocked where no region
+      is, is left where it is;
+    * an item none of whose candidate spots is left (each found full, out of the arm's reach or behind
+      a door that would not open) is left where it is, or, when it is on the tray, set back down where
+      it was found (the physical checks report it as not tidied);
+    * a door to end shut that still stands open when nothing more can be tidied is shut by a last plan
+      (one that would not shut is not asked of the later plans; the physical checks report it).
+    """
     runs, plans = [run(machine, executor)], []
     candidates = _candidates(task)
+    found_on = {i.name: i.spot for i in task.items}
     occupied: set[str] = set()
     given_up: set[str] = set()
     shut = [d.name for d in task.doors if not d.open or d.close_after]  # to be shut at the end
-    # Each item given up on (below) may cost one more replan: the others are still tidied.
-    while runs[-1].terminal is Terminal.REPLAN and len(runs) <= max_replans + len(given_up):
+    while runs[-1].terminal is Terminal.REPLAN and len(runs) <= max_replans + len(candidates) + len(given_up):
         for e in runs[-1].trace:
             # A spot found full, or that the arm could not set the item down in, is not planned again;
             # nor is one behind a door that would not open.
@@ -142,23 +155,28 @@ def run_with_replans(env: HomeEnv, task: TidyTask, machine: StateMachine, execut
                 occupied.add(e.step.args[2])
             if e.step.action == "open" and e.outcome is not Outcome.SUCCEEDED:
                 occupied.update(s for d in task.doors if d.name == e.step.args[1] for s in d.spots)
+            if e.step.action == "close" and e.outcome is not Outcome.SUCCEEDED and e.step.args[1] in shut:
+                shut.remove(e.step.args[1])  # it would not shut: not asked of every later plan again
         placed = {e.step.args[1] for r in runs for e in r.trace
                   if e.step.action == "place" and e.outcome is Outcome.SUCCEEDED}
-        # An item the robot failed to pick up in PICK_ATTEMPTS tries over the runs so far is left where
-        # it is (and reported by the physical checks), so that it does not stop the others.
         misses: dict[str, int] = {}
         for r in runs:
             for e in r.trace:
                 if e.step.action == "pick" and e.outcome is not Outcome.SUCCEEDED:
                     misses[e.step.args[1]] = misses.get(e.step.args[1], 0) + 1
         given_up |= {item for item, n in misses.items() if n >= PICK_ATTEMPTS and item != executor.carrying}
-        # An item knocked where no region is (off the edge, onto the floor) cannot be planned from
-        # there: it is left, and reported by the physical checks, and the others are still tidied.
         given_up |= {item for item in candidates if item not in placed and item != executor.carrying
                      and region_of(env, item) is None}
         todo = {k: v for k, v in candidates.items() if k not in placed and k not in given_up}
+        for item, cands in list(todo.items()):
+            if all(spot in occupied for spot, _ in cands):  # no candidate spot left
+                if item == executor.carrying and found_on.get(item) not in (None, TRAY, *occupied):
+                    todo[item] = [(found_on[item], 1e-6)]  # back where it was found
+                else:
+                    given_up.add(item)
+                    del todo[item]
         if not todo:
-            break  # nothing left to place; a door left open shows in the physical checks
+            break
         new = task_from_sim(env, todo, occupied=sorted(occupied), name=f"{task.name}_replan{len(runs)}",
                             carrying=executor.carrying, close=shut)
         planned = plan_task(new, out_dir / f"replan{len(runs)}")
@@ -166,12 +184,21 @@ def run_with_replans(env: HomeEnv, task: TidyTask, machine: StateMachine, execut
             break
         plans.append(_steps(planned))
         runs.append(run(compile_plan(planned.result.actions, new, planned.names), executor))
+    if runs[-1].terminal is not Terminal.DONE and any(env.door_angle(d) > checks.DOOR_SHUT for d in shut):
+        last = task_from_sim(env, {}, name=f"{task.name}_shut_doors", close=shut)
+        planned = plan_task(last, out_dir / "shut_doors")
+        if planned.result.solved:
+            plans.append(_steps(planned))
+            closing = run(compile_plan(planned.result.actions, last, planned.names), executor)
+            # The task still ended as the last tidy run did: the doors are shut, not the items tidied.
+            runs.append(RunResult(runs[-1].terminal, closing.trace, runs[-1].reason))
     return runs, plans
 
 
 def physical_checks(env: HomeEnv, task: TidyTask, runs: Sequence[RunResult]) -> dict[str, bool]:
     """What the physics state says, with the world settled: each item at rest in the region it was
-    last placed in (or not placed at all: a failed check), each door that was shut, shut again."""
+    last placed in (or not placed at all, or put back where it was found: a failed check), each door
+    that was shut, or was to end shut, shut."""
     env.settle(0.5)
     placed: dict[str, str] = {}
     for r in runs:
@@ -181,10 +208,13 @@ def physical_checks(env: HomeEnv, task: TidyTask, runs: Sequence[RunResult]) -> 
     out: dict[str, bool] = {}
     for item in task.items:
         region = placed.get(item.name)
+        if region is not None and region == item.spot:  # set back where it was found: no place left for it
+            out[f"{item.name} put back on {region}: no candidate place had room or was in reach"] = False
+            continue
         out[f"{item.name} at rest in {region or 'its goal'}"] = bool(
             region and checks.resting_in(env, item.name, env.home.region(region)))
     for door in task.doors:
-        if not door.open:
+        if not door.open or door.close_after:
             out[f"{door.name} shut"] = checks.door_shut(env, door.name)
     return out
 

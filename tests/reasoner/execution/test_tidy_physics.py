@@ -156,3 +156,41 @@ def test_an_object_knocked_onto_the_floor_does_not_stop_the_others(tmp_path, mon
         assert not result.checks[f"{fallen} at rest in its goal"] and not result.succeeded
     finally:
         env.close()
+
+
+def test_an_object_with_no_place_left_is_put_back_and_the_others_tidied(tmp_path) -> None:
+    """The bottle's one candidate, the TV stand, turns out full once the robot has it on its tray: the
+    replan has nowhere to put it, so the robot sets it back where it was found (reported as not
+    tidied) and still tidies the cup."""
+    env = _env({"bottle_1": ("coffee_table_top", 0.0, -0.08), "cup_1": ("coffee_table_top", 0.25, -0.08)})
+    try:
+        fill_region(env, "tv_stand_top", "bottle_1", keep=["bottle_1", "cup_1"])
+        task = task_from_sim(env, {"bottle_1": [("tv_stand_top", 0.9)], "cup_1": [("dining_table_top", 0.9)]})
+        result = tidy_in_sim(env, task, tmp_path)
+        assert checks.resting_in(env, "cup_1", env.home.region("dining_table_top")), _steps(result)
+        assert checks.resting_in(env, "bottle_1", env.home.region("coffee_table_top")), _steps(result)
+        assert result.checks["cup_1 at rest in dining_table_top"]
+        back = [k for k in result.checks if k.startswith("bottle_1 put back on coffee_table_top")]
+        assert back and not result.checks[back[0]] and not result.succeeded
+    finally:
+        env.close()
+
+
+def test_a_door_to_end_shut_is_shut_when_nothing_can_be_tidied(tmp_path) -> None:
+    """The fridge stands open and is to end shut; the one object cannot be picked up (every grasp
+    misses): the robot gives up on it and still shuts the fridge, by a last plan of its own."""
+    from reasoner.execution.motions.doors import DOOR_OPEN
+    from reasoner.execution.sim_task import PICK_ATTEMPTS
+
+    env = _env({"bottle_1": ("coffee_table_top", 0.0, -0.08)})
+    try:
+        env.set_door("fridge_door", DOOR_OPEN)  # as open as the robot leaves it when it opens it
+        env.forward()
+        task = task_from_sim(env, {"bottle_1": FRIDGE_FIRST}, close=["fridge_door"])
+        result = tidy_in_sim(env, task, tmp_path, forced={"grasp": 3 * PICK_ATTEMPTS})
+        assert [a for a, _, _ in _steps(result)][-2:] == ["move-to", "close"], _steps(result)
+        assert env.door_angle("fridge_door") < checks.DOOR_SHUT and result.checks["fridge_door shut"]
+        assert not result.checks["bottle_1 at rest in its goal"] and not result.succeeded
+        assert (tmp_path / "shut_doors" / "plan.txt").exists()
+    finally:
+        env.close()

@@ -235,11 +235,27 @@ def tidy_case(work: Path, base: Path, misplacements: list[tuple[str, str]], days
                 # (in a multi-object run, another object given up on does not undo this one).
                 rows[o]["tidied"] = bool(mine) and all(mine.values()) and all(doors.values())
                 if not rows[o]["tidied"]:
-                    rows[o]["reason"] = ex.reason or rows[o]["checks"] or ex.terminal
+                    own = _last_failures(ex.action_log).get(o) if len(rows) > 1 else None
+                    rows[o]["reason"] = own or ex.reason or rows[o]["checks"] or ex.terminal
         return result
     finally:
         store.close()
         result["seconds"] = round(time.perf_counter() - t0, 1)
+
+
+def _last_failures(action_log: Path | None) -> dict[str, str]:
+    """Object id -> its last failed action in the robot's action log ("pick: vase_1 not on the tray ..."),
+    so a multi-object row says what went wrong with that object, not with the last one tried."""
+    from mcap_ros2.reader import read_ros2_messages
+
+    out: dict[str, str] = {}
+    if action_log is None or not Path(action_log).exists():
+        return out
+    for m in read_ros2_messages(str(action_log), topics=["/tidy/actions"]):
+        d = json.loads(m.ros_msg.data)
+        if d.get("event") == "action_end" and d.get("outcome") != "succeeded" and len(d.get("args", ())) > 1:
+            out[d["args"][1]] = f"{d['action']}: {d.get('note') or d['outcome']}"
+    return out
 
 
 def failure_episodes(plans: list[tuple[str, object, dict, Path]], episodes: int, seed: int) -> dict:

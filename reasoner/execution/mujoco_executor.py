@@ -240,6 +240,8 @@ class MujocoExecutor:
 
     @_logged
     def perceive(self, robot: str, item: str, spot: str, location: str) -> Outcome:
+        if spot == TRAY_SPOT:  # a pick "from the tray" fails only when the item is no longer on it
+            return self._fail(Outcome.PRECONDITION_FAILED, f"{item} not on the tray")
         pos, _ = self.env.object_pose(item)
         if not checks.in_region(self.home.region(spot), pos):
             return self._fail(Outcome.PRECONDITION_FAILED, f"{item} not seen in {spot}")
@@ -251,8 +253,13 @@ class MujocoExecutor:
         env = self.env
         shape, size = geometry_of(env, item, self.hand.geometry)
         h = grasps.footprint(shape, size)[2] / 2
-        if spot == TRAY_SPOT and self.carrying == item and grasping.on_tray(env, item, h):
-            return Outcome.SUCCEEDED  # a replanned task starts with the item already on the tray
+        if spot == TRAY_SPOT and self.carrying == item:
+            if grasping.on_tray(env, item, h):
+                return Outcome.SUCCEEDED  # a replanned task starts with the item already on the tray
+            # It fell off on the way (pulling a door open, say): no longer carried; the next plan
+            # starts from wherever it lies.
+            self.carrying = None
+            return self._fail(Outcome.EXECUTION_FAILED, f"{item} is no longer on the tray")
         if not self._at(location) or self.carrying is not None or env.held is not None:
             return self._fail(Outcome.PRECONDITION_FAILED, "not at the location or hands/tray full")
         pos, _ = env.object_pose(item)
@@ -282,6 +289,8 @@ class MujocoExecutor:
             self._missed_from.setdefault(item, []).append(work)
             return self._fail(Outcome.EXECUTION_FAILED, f"{grasp.kind.value} grasp missed")
         ok = self.hand.onto_tray(item, shape, size, grasp, work)
+        if not ok:  # the next attempt from another stance where there is one, as after a miss
+            self._missed_from.setdefault(item, []).append(work)
         if not ok and env.held == item:  # could not reach the tray: set it back where it was
             base.drive_segment(env, work)
             if grasp.top:

@@ -23,6 +23,11 @@ TRAY_RISE = 0.06
 #: to and from the tray: about over the furniture edge (0.35-0.4 m ahead at the work poses), so the
 #: object clears it, and near enough the torso for the way down to the tray to stay clear of it.
 TRAY_AHEAD = 0.42
+#: Where (m ahead of the base centre) the hand first comes in on its way to the tray, at the height it
+#: holds the object: farther out than ``TRAY_AHEAD``, so that the arm is not folded up there. Folded at
+#: 0.42 m with the hand 1.27 m high (a bottle taken off the counter, held from the side near its top),
+#: the forearm came down onto the bottle and tipped it over in the hand; a vase the same.
+TRAY_IN = 0.55
 #: How far a held object is lifted off a surface before it is carried away (m).
 LIFT = 0.15
 #: How close the grasp site must be to the object centre (beyond its footprint radius) to hold it.
@@ -112,7 +117,7 @@ def _approaches(env: HomeEnv, target: Sequence[float]) -> list[tuple[float, floa
         # back over), then down to just above the spot.
         high = max(float(env.grasp_site_pose()[0][2]), target[2] + TRAY_RISE)
         pose = env.base_pose()
-        ahead = base_point(pose, TRAY_AHEAD, TRAY[1], high)
+        ahead = base_point(pose, TRAY_IN, TRAY[1], high)
         # Then back past the edge before going down (nearer the torso the level hand reaches lower).
         mid = base_point(pose, TRAY_AHEAD - 0.08, TRAY[1], max(min(high, 0.9), target[2] + TRAY_RISE))
         # Then over the spot, higher than just above it, and straight down: on the slant from ``mid``

@@ -194,3 +194,98 @@ def test_a_door_to_end_shut_is_shut_when_nothing_can_be_tidied(tmp_path) -> None
         assert (tmp_path / "shut_doors" / "plan.txt").exists()
     finally:
         env.close()
+
+
+def test_a_stance_the_item_could_not_be_brought_onto_the_tray_from_is_tried_last(tmp_path) -> None:
+    """A backpack on a crowded desk (as a random multi-object episode of tidy_all left it): from the
+    stance in front of it the arm takes it up but cannot bring it down onto the tray, and sets it back.
+    The next attempt goes from another stance, as after a missed grasp (from the same one, all three
+    attempts failed alike in that episode), and the backpack is tidied."""
+    env = _env({})
+    try:
+        env.place({"apple_1": ((7.881, 1.728, 0.78), 2.4771), "potted_plant_1": ((7.643, 1.875, 0.89), -2.6035),
+                   "potted_plant_2": ((7.648, 2.645, 0.89), 2.5591), "mouse_1": ((7.808, 2.674, 0.758), 1.7504),
+                   "keyboard_1": ((7.671, 2.13, 0.755), -0.0277), "backpack_1": ((7.683, 2.404, 0.91), -0.2859)})
+        env.forward()
+        env.settle(0.5)
+        result = tidy_in_sim(env, task_from_sim(env, {"backpack_1": [("sofa_seat", 0.9)]}), tmp_path)
+        picks = [r for r in result.log if r.get("action") == "pick" and r["event"] == "action_end"]
+        assert picks[0]["outcome"] == "postcondition_failed" and "not on the tray" in picks[0]["note"]
+        assert math.dist(picks[1]["base"][:2], picks[0]["base"][:2]) > 0.08  # not the same stance again
+        assert picks[-1]["outcome"] == "succeeded"
+        assert result.succeeded and checks.resting_in(env, "backpack_1", env.home.region("sofa_seat"))
+    finally:
+        env.close()
+
+
+def test_an_item_that_fell_off_the_tray_is_no_longer_carried() -> None:
+    """The bottle slides off the tray on the way (onto the floor): taking it "from the tray" at the start
+    of the next plan fails and the robot no longer counts it as carried, so that plan can pick up
+    another object instead of asking for the tray, emptied, again and again."""
+    from reasoner.execution.mujoco_executor import TRAY_SPOT, MujocoExecutor
+
+    env = _env({"bottle_1": ("coffee_table_top", 0.0, -0.08)})
+    try:
+        ex = MujocoExecutor(env)
+        assert ex.move_to("robot", "start", "coffee_table") is Outcome.SUCCEEDED
+        assert ex.pick("robot", "bottle_1", "coffee_table_top", "coffee_table") is Outcome.SUCCEEDED
+        assert ex.carrying == "bottle_1" and ex.pick("robot", "bottle_1", TRAY_SPOT, "start") is Outcome.SUCCEEDED
+        env.place({"bottle_1": ((5.0, 1.2, 0.14), 0.0)})  # off the tray, on the floor
+        env.forward()
+        env.settle(0.3)
+        assert ex.pick("robot", "bottle_1", TRAY_SPOT, "start") is Outcome.EXECUTION_FAILED
+        assert ex.carrying is None
+        # The state machine's recovery for a failed pick looks again: not on the tray, so replan.
+        assert ex.perceive("robot", "bottle_1", TRAY_SPOT, "start") is Outcome.PRECONDITION_FAILED
+    finally:
+        env.close()
+
+
+def test_an_item_fallen_off_the_tray_between_plans_is_given_up_and_the_others_tidied(tmp_path, monkeypatch) -> None:
+    """The bottle's one place, the TV stand, is full: the robot keeps it on its tray and replans. Before
+    the next plan takes it "from the tray", it slides off onto the floor. That step fails, its
+    re-perception says the tray is empty, and the plan after leaves the bottle (on the floor: no
+    region) instead of asking the emptied tray for it again plan after plan; the cup is tidied."""
+    from reasoner.execution.mujoco_executor import TRAY_SPOT, MujocoExecutor
+
+    env = _env({"bottle_1": ("coffee_table_top", 0.0, -0.08), "cup_1": ("coffee_table_top", 0.25, -0.08)})
+    real_pick = MujocoExecutor.pick
+    dropped: list[str] = []
+
+    def pick(self, robot, item, spot, location):
+        if spot == TRAY_SPOT and not dropped:
+            dropped.append(item)
+            env.place({item: ((4.6, 3.2, env.home.object(item).kind.half_height + 0.01), 0.0)})
+            env.forward()
+            env.settle(0.3)
+        return real_pick(self, robot, item, spot, location)
+
+    monkeypatch.setattr(MujocoExecutor, "pick", pick)
+    try:
+        fill_region(env, "tv_stand_top", "bottle_1", keep=["bottle_1", "cup_1"])
+        task = task_from_sim(env, {"bottle_1": [("tv_stand_top", 0.9)], "cup_1": [("dining_table_top", 0.9)]})
+        result = tidy_in_sim(env, task, tmp_path)
+        assert dropped == ["bottle_1"], _steps(result)
+        assert checks.resting_in(env, "cup_1", env.home.region("dining_table_top")), _steps(result)
+        assert result.checks["cup_1 at rest in dining_table_top"] and not result.succeeded
+        from_tray = [e for e in result.trace if e.step.action == "pick" and e.step.args[2] == TRAY_SPOT
+                     and e.outcome is not Outcome.SUCCEEDED]
+        assert len(from_tray) == 1, _steps(result)
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("obj,u,v", [("bottle_1", 0.0, 0.0), ("vase_1", 0.3, 0.1)])
+def test_a_tall_object_taken_off_the_counter_comes_onto_the_tray_upright(tmp_path, obj, u, v) -> None:
+    """Held from the side near its top and lifted clear of the counter, a bottle or a vase hangs far
+    below the hand. Coming in to the tray with the arm folded, the forearm came down onto it and
+    tipped it over in the hand: every pick off the counter failed ("not on the tray on its resting
+    face"). Now the first pick brings it onto the tray upright, and it is tidied."""
+    env = _env({obj: ("counter_top", u, v)})
+    try:
+        result = tidy_in_sim(env, task_from_sim(env, {obj: [("sofa_seat", 0.9)]}), tmp_path)
+        picks = [r for r in result.log if r.get("action") == "pick" and r["event"] == "action_end"]
+        assert picks[0]["outcome"] == "succeeded", picks[0]
+        assert result.succeeded and checks.resting_in(env, obj, env.home.region("sofa_seat"))
+    finally:
+        env.close()

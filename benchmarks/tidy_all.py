@@ -36,6 +36,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import yaml  # noqa: E402
 
+from sim.household import NoRoom  # noqa: E402
 from sim.world import SCENES, load_home  # noqa: E402
 
 #: Surfaces an object is left on, tried in this order (from an offset per class) until one is not among
@@ -224,6 +225,7 @@ def tidy_case(work: Path, base: Path, misplacements: list[tuple[str, str]], days
                     rows[o]["reason"] = f"execution: {type(err).__name__}: {err}"[:300]
                 return result
             result["execution"] = ex
+            own = _last_failures(ex.action_log) if len(rows) > 1 else {}
             for o in wanted:
                 if not rows[o]["planned"]:
                     continue
@@ -235,8 +237,7 @@ def tidy_case(work: Path, base: Path, misplacements: list[tuple[str, str]], days
                 # (in a multi-object run, another object given up on does not undo this one).
                 rows[o]["tidied"] = bool(mine) and all(mine.values()) and all(doors.values())
                 if not rows[o]["tidied"]:
-                    own = _last_failures(ex.action_log).get(o) if len(rows) > 1 else None
-                    rows[o]["reason"] = own or ex.reason or rows[o]["checks"] or ex.terminal
+                    rows[o]["reason"] = own.get(o) or ex.reason or rows[o]["checks"] or ex.terminal
         return result
     finally:
         store.close()
@@ -286,10 +287,31 @@ def _random_case(work: Path, base: Path, episode: list[tuple[str, list[str]]], d
         chosen = [(o, s[min(attempt, len(s) - 1)]) for o, s in episode]
         try:
             return tidy_case(work, base, chosen, days, seed)
-        except RuntimeError as err:  # a surface had no free spot for one of them: the next surfaces
+        except NoRoom as err:  # a surface had no free spot for one of them: the next surfaces
             progress(f"random: {err}")
             shutil.rmtree(work / "+".join(o for o, _ in chosen), ignore_errors=True)
     return None
+
+
+def _episode_row(case: dict, with_surface: bool) -> dict:
+    """A multi-object episode's result row: its objects (with the surface each was left on), those
+    tidied, the time and each other object's reason."""
+    rows = case["rows"]
+    return {"objects": [f"{o}={row['surface']}" if with_surface else o for o, row in rows.items()],
+            "tidied": [o for o, row in rows.items() if row.get("tidied")], "seconds": case["seconds"],
+            "reasons": {o: row["reason"] for o, row in rows.items() if row["reason"]}}
+
+
+def _episode_line(kind: str, row: dict) -> str:
+    return f"{kind} {' '.join(row['objects'])}: {len(row['tidied'])}/{len(row['objects'])} tidied ({row['seconds']} s)"
+
+
+def _episode_table(title: str, rows: list[dict]) -> list[str]:
+    lines = [f"| {title} | tidied | seconds | reasons |", "| --- | --- | --- | --- |"]
+    for m in rows:
+        lines.append(f"| {', '.join(m['objects'])} | {len(m['tidied'])}/{len(m['objects'])} | {m['seconds']} | "
+                     f"{'; '.join(f'{k}: {v}' for k, v in m['reasons'].items())[:200]} |")
+    return lines
 
 
 def run(days: int = 41, seed: int = 0, classes: list[str] | None = None, failure_count: int = 100,
@@ -306,7 +328,7 @@ def run(days: int = 41, seed: int = 0, classes: list[str] | None = None, failure
                 try:
                     r = tidy_case(work, base, [(obj, surface)], days, seed)
                     break
-                except RuntimeError as err:  # the household found no free spot there: the next surface
+                except NoRoom as err:  # the household found no free spot there: the next surface
                     progress(f"{kind}: {err}")
                     shutil.rmtree(work / obj, ignore_errors=True)
             row = {"class": kind, **r["rows"][obj], "seconds": r["seconds"]}
@@ -317,21 +339,14 @@ def run(days: int = 41, seed: int = 0, classes: list[str] | None = None, failure
                      f"rank={row['rank']} {row['reason']} ({row['seconds']} s)")
         multi_rows = []
         for episode in MULTI[:multi]:
-            r = tidy_case(work, base, list(episode), days, seed)
-            ok = [o for o, row in r["rows"].items() if row.get("tidied")]
-            multi_rows.append({"objects": [o for o, _ in episode], "tidied": ok, "seconds": r["seconds"],
-                               "reasons": {o: row["reason"] for o, row in r["rows"].items() if row["reason"]}})
-            progress(f"multi {'+'.join(o for o, _ in episode)}: {len(ok)}/{len(episode)} tidied ({r['seconds']} s)")
+            multi_rows.append(_episode_row(tidy_case(work, base, list(episode), days, seed), with_surface=False))
+            progress(_episode_line("multi", multi_rows[-1]))
         random_rows = []
         for episode in random_episodes(random_multi, seed):
             r = _random_case(work, base, episode, days, seed, progress)
-            if r is None:
-                continue
-            ok = [o for o, row in r["rows"].items() if row.get("tidied")]
-            random_rows.append({"objects": [f"{o}={row['surface']}" for o, row in r["rows"].items()], "tidied": ok,
-                                "seconds": r["seconds"],
-                                "reasons": {o: row["reason"] for o, row in r["rows"].items() if row["reason"]}})
-            progress(f"random {' '.join(random_rows[-1]['objects'])}: {len(ok)}/{len(episode)} tidied ({r['seconds']} s)")
+            if r is not None:
+                random_rows.append(_episode_row(r, with_surface=True))
+                progress(_episode_line("random", random_rows[-1]))
         failures = failure_episodes(plans, failure_count, seed) if plans and failure_count else None
         if failures:
             progress(f"failure injection: {failures['succeeded']}/{failures['episodes']}")
@@ -365,10 +380,7 @@ def markdown(result: dict) -> str:
               f"flagged {t['flagged']}, planned {t['planned']}; goal region among the class's two most probable "
               f"places in {t['top2']} of {t['tidied']} ({100 * t['top2_share']:.0f} %, goal {100 * GOAL_TOP2:.0f} %)."]
     if result["multi"]:
-        lines += ["", "| multi-object episode | tidied | seconds | reasons |", "| --- | --- | --- | --- |"]
-        for m in result["multi"]:
-            lines.append(f"| {', '.join(m['objects'])} | {len(m['tidied'])}/{len(m['objects'])} | {m['seconds']} | "
-                         f"{'; '.join(f'{k}: {v}' for k, v in m['reasons'].items())[:200]} |")
+        lines += ["", *_episode_table("multi-object episode", result["multi"])]
     if result.get("random_multi"):
         rm = result["random_multi"]
         objects = sum(len(m["objects"]) for m in rm)
@@ -376,10 +388,7 @@ def markdown(result: dict) -> str:
         lines += ["", f"Random multi-object episodes (a class of each shape: {', '.join(SHAPES)}; each on a surface "
                   f"its class is never kept on): all five tidied in {sum(len(m['tidied']) == len(m['objects']) for m in rm)} "
                   f"of {len(rm)}; {tidied} of {objects} objects tidied ({100 * tidied / objects:.0f} %).", "",
-                  "| random episode | tidied | seconds | reasons |", "| --- | --- | --- | --- |"]
-        for m in rm:
-            lines.append(f"| {', '.join(m['objects'])} | {len(m['tidied'])}/{len(m['objects'])} | {m['seconds']} | "
-                         f"{'; '.join(f'{k}: {v}' for k, v in m['reasons'].items())[:200]} |")
+                  *_episode_table("random episode", rm)]
     f = result["failures"]
     if f:
         lines += ["", f"Failure injection (missed grasps and stuck doors at 0.3 each, every fourth episode the goal "

@@ -58,7 +58,6 @@ def task_from_sim(env: HomeEnv, misplaced: Mapping[str, Sequence[tuple[str, floa
     ``occupied`` marks spots believed taken; doors in ``close`` must end shut even if open now."""
     home = env.home
     regions = {r.id: r for f in home.furniture for r in f.regions}
-    positions = dict(zip((o.id for o in home.objects), env.object_positions()))
     items, used = [], set()
     tray: list[Spot] = []
     for obj, cands in misplaced.items():
@@ -66,10 +65,10 @@ def task_from_sim(env: HomeEnv, misplaced: Mapping[str, Sequence[tuple[str, floa
             here_id = TRAY
             tray = [Spot(TRAY, START, accessible=True, occupied=False)]
         else:
-            here = next((r for r in regions.values() if checks.in_region(r, positions[obj])), None)
-            if here is None:
-                raise RuntimeError(f"{obj} is in no region (at {positions[obj].round(3)})")
-            here_id = here.id
+            found = region_of(env, obj)
+            if found is None:
+                raise RuntimeError(f"{obj} is in no region (at {env.object_pose(obj)[0].round(3)})")
+            here_id = found
             used.add(here_id)
         items.append(Item(obj, here_id, tuple(Candidate.from_probability(s, p) for s, p in cands),
                           home.object(obj).kind.name))

@@ -24,8 +24,11 @@ What each part does, and what counts as a failure:
   ``InputError`` may come out, never another exception), and random strings, injections and numbers bound
   to every shipped query's parameters (``UsageError`` or a result; the store unchanged).
 
-"Detections lost" counts what salvage could not keep (expected for damage); "doubled" counts detections
-that a salvage wrote twice or that the intact log does not have (must be zero).
+Two counts of detections a salvage did not keep: "in damaged records" are those the damage itself
+destroyed (an ingest of the intact log without the messages of the records the damage touches, or that a
+truncation cut, does not have them either: `surviving`); "lost" are those the salvage dropped although
+every message they need is intact (must be zero, as must "doubled": detections a salvage wrote twice or
+that the intact log does not have).
 """
 from __future__ import annotations
 
@@ -62,7 +65,8 @@ class Part:
     trials: int = 0
     failures: int = 0
     detected: int = 0          # damage refused by strict ingest
-    lost: int = 0              # detections a salvage could not keep
+    destroyed: int = 0         # detections the damaged or cut records held (or needed): expected losses
+    lost: int = 0              # detections a salvage dropped with every message they need intact
     doubled: int = 0           # detections written twice or not in the intact log
     seconds: float = 0.0
     examples: list[str] = field(default_factory=list)
@@ -95,8 +99,50 @@ def detections(ntriples: bytes) -> list[bytes]:
 
 
 # -- damage --------------------------------------------------------------------------------------------------
-def damage(data: bytes, rng: random.Random) -> tuple[str, bytes]:
+def touched(data: bytes, start: int, end: int) -> list[tuple[int, int]]:
+    """The byte ranges of the top-level records of an intact log that bytes [start, end) fall in (none for
+    the magic)."""
+    return [(o, o + 9 + n) for o, _, n in top_level_records(data) if o < end and start < o + 9 + n]
+
+
+def cut_off(data: bytes, cut: int) -> list[tuple[int, int]]:
+    """The byte ranges of the records a cut at ``cut`` removes or leaves partial."""
+    return [(o, o + 9 + n) for o, _, n in top_level_records(data) if o + 9 + n > cut]
+
+
+def surviving(path: Path, lab: LabelMap, destroyed: list[tuple[int, int]]) -> list[bytes]:
+    """The detections a strict ingest of the intact log at ``path`` keeps when the messages held in the
+    ``destroyed`` byte ranges are left out, with the indices they have in the intact log: what a salvage of
+    the damaged log can and must keep (TF, depth and camera info that the damage took are missing here too)."""
+    import importlib
+
+    ingest_module = importlib.import_module("kb.ingest.ingest")  # the module (kb.ingest.ingest is also its function)
+
+    def gone(offset: int) -> bool:
+        return any(a <= offset < b for a, b in destroyed)
+
+    class Without:
+        def __init__(self, reader):
+            self._reader = reader
+
+        def __getattr__(self, name):
+            return getattr(self._reader, name)
+
+        def __iter__(self):
+            return (m for m in self._reader if not gone(m.offset))
+
+    real = ingest_module.open_log
+    ingest_module.open_log = lambda p, *, recover=False: Without(real(p, recover=recover))
+    try:
+        return detections(build_log_graph(path, lab).ntriples)
+    finally:
+        ingest_module.open_log = real
+
+
+def damage(data: bytes, rng: random.Random) -> tuple[str, tuple[int, int], bytes]:
+    """A random damage of ``data``: its description, the byte range it changed, the damaged bytes."""
     out = bytearray(data)
+    n = 1
     kind = rng.choice(("flip", "overwrite", "zero length", "opcode", "flip in chunk"))
     records = top_level_records(data)
     if kind == "flip":
@@ -109,6 +155,7 @@ def damage(data: bytes, rng: random.Random) -> tuple[str, bytes]:
     elif kind == "zero length":
         at = rng.choice(records)[0]
         out[at + 1:at + 9] = b"\0" * 8
+        n = 9
     elif kind == "opcode":
         at = rng.choice(records)[0]
         out[at] = rng.choice([b for b in range(256) if b != out[at]])
@@ -117,13 +164,15 @@ def damage(data: bytes, rng: random.Random) -> tuple[str, bytes]:
         at0, _, length = rng.choice(chunks)
         at = at0 + 9 + rng.randrange(max(length, 1))
         out[at] ^= 1 << rng.randrange(8)
-    return f"{kind} at {at}", bytes(out)
+    return f"{kind} at {at}", (at, at + n), bytes(out)
 
 
-def check_damaged(part: Part, path: Path, what: str, reference: dict, lab: LabelMap, *,
-                  truncated: bool, with_store: bool) -> None:
+def check_damaged(part: Part, path: Path, what: str, reference: dict, lab: LabelMap, destroyed: list[tuple[int, int]],
+                  *, truncated: bool, with_store: bool) -> None:
     part.trials += 1
     intact_ids = reference["ids"]
+    expected = set(surviving(reference["path"], lab, destroyed)) if destroyed else set(intact_ids)
+    part.destroyed += len(set(intact_ids) - expected)
     official = official_reader_accepts(path)
     try:
         built = build_log_graph(path, lab)
@@ -141,8 +190,10 @@ def check_damaged(part: Part, path: Path, what: str, reference: dict, lab: Label
         part.fail(f"{what}: strict: {type(err).__name__}: {err}")
     try:
         salvaged = build_log_graph(path, lab, IngestOptions(recover=True))
-    except LogError:
-        part.lost += len(intact_ids)  # nothing salvageable (e.g. the magic bytes are gone)
+    except LogError as err:
+        part.lost += len(expected)  # refused: nothing kept, although these were intact
+        if expected:
+            part.fail(f"{what}: recover refused it ({err}), {len(expected)} detections intact")
         return
     except Exception as err:  # noqa: BLE001
         part.fail(f"{what}: recover: {type(err).__name__}: {err}")
@@ -150,7 +201,10 @@ def check_damaged(part: Part, path: Path, what: str, reference: dict, lab: Label
     kept = detections(salvaged.ntriples)
     extra = len(kept) - len(set(kept)) + len(set(kept) - set(intact_ids))
     part.doubled += extra
-    part.lost += len(set(intact_ids) - set(kept))
+    dropped = expected - set(kept)
+    part.lost += len(dropped)
+    if dropped:
+        part.fail(f"{what}: recover dropped {len(dropped)} detections whose messages are intact")
     if extra:
         part.fail(f"{what}: recover wrote {extra} detections twice or not in the intact log")
     if kept and salvaged.report.log_id != reference["log_id"]:
@@ -183,14 +237,14 @@ def damage_part(name: str, logs: list[Path], n: int, rng: random.Random, lab: La
         data = log.read_bytes()
         if truncate:
             cut = rng.randrange(8, len(data) - 1)
-            what, bad = f"{log.name} cut at {cut}", data[:cut]
+            what, bad, destroyed = f"{log.name} cut at {cut}", data[:cut], cut_off(data, cut)
         else:
-            kind, bad = damage(data, rng)
-            what = f"{log.name}: {kind}"
+            kind, at, bad = damage(data, rng)
+            what, destroyed = f"{log.name}: {kind}", touched(data, *at)
         path = work / "damaged" / log.name  # the same name: the same log, damaged
         path.parent.mkdir(exist_ok=True)
         path.write_bytes(bad)
-        check_damaged(part, path, what, refs[log], lab, truncated=truncate, with_store=i % 10 == 0)
+        check_damaged(part, path, what, refs[log], lab, destroyed, truncated=truncate, with_store=i % 10 == 0)
     part.seconds = time.perf_counter() - started
     return part
 
@@ -430,11 +484,12 @@ def run(*, days: int = 3, corruptions: int = 500, truncations: int = 100, fuzz: 
 
 
 def table(parts: list[Part]) -> str:
-    lines = ["| part | trials | failures | refused / detected | detections lost | doubled | seconds |",
-             "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
+    lines = ["| part | trials | failures | refused / detected | detections in damaged records | detections lost "
+             "| doubled | seconds |",
+             "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
     for p in parts:
-        lines.append(f"| {p.name} | {p.trials:,} | {p.failures} | {p.detected:,} | {p.lost:,} | {p.doubled} "
-                     f"| {p.seconds:.1f} |")
+        lines.append(f"| {p.name} | {p.trials:,} | {p.failures} | {p.detected:,} | {p.destroyed:,} | {p.lost:,} "
+                     f"| {p.doubled} | {p.seconds:.1f} |")
     return "\n".join(lines)
 
 
@@ -473,7 +528,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"  {p.name}: {example}")
     if not args.no_write:
         write_results(parts, sys.argv[1:] if argv is None else argv)
-    return 1 if any(p.failures or p.doubled for p in parts) else 0
+    return 1 if any(p.failures or p.doubled or p.lost for p in parts) else 0
 
 
 if __name__ == "__main__":

@@ -165,7 +165,11 @@ class LogReader(ReaderBase):
             raise LogError(self.path, "empty file (0 bytes), not an MCAP log")
         with open(self.path, "rb") as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as buf:
             if buf[:len(MAGIC)] != MAGIC:
-                raise LogError(self.path, "not an MCAP file (bad magic bytes)", 0)
+                # Salvage takes a damaged leading magic when the file still ends as an MCAP file does:
+                # the records after it are as readable as in any other damaged log.
+                if not (self.recover and size >= 2 * len(MAGIC) and buf[size - len(MAGIC):] == MAGIC):
+                    raise LogError(self.path, "not an MCAP file (bad magic bytes)", 0)
+                self._fail("damaged magic bytes", 0, bytes_lost=len(MAGIC))
             yield from self._records(buf, size)
 
     def _records(self, buf: mmap.mmap, size: int) -> Iterator[LogMessage]:
@@ -203,12 +207,13 @@ class LogReader(ReaderBase):
                 break
             opcode, length = _RECORD_HEAD(buf, offset)
             body_at = offset + 9
-            if first and opcode != Opcode.HEADER:
-                raise LogError(self.path, f"not an MCAP file (first record is {_opcode_name(opcode)}, "
-                                          "not a Header)", offset)
-            first = False
             problem = None
-            if opcode not in _KNOWN_OPCODES:
+            if first and opcode != Opcode.HEADER:
+                if not self.recover:
+                    raise LogError(self.path, f"not an MCAP file (first record is {_opcode_name(opcode)}, "
+                                              "not a Header)", offset)
+                problem = f"damaged Header record (read as {_opcode_name(opcode)})"
+            elif opcode not in _KNOWN_OPCODES:
                 problem = f"{_opcode_name(opcode)} record: not an MCAP record (corrupted framing)"
             elif length > size - body_at:
                 left = size - body_at
@@ -222,6 +227,7 @@ class LogReader(ReaderBase):
                            "the file (corrupted framing)")
             elif opcode in _DATA_OPCODES and data_end_at is not None:
                 problem = f"{_opcode_name(opcode)} record after DataEnd, in the summary section"
+            first = False
             if problem is not None:
                 if not self.recover:
                     raise LogError(self.path, problem, offset)

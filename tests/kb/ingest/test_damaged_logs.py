@@ -169,3 +169,36 @@ def test_a_salvage_of_a_log_cut_inside_its_only_chunk_is_the_same_log_or_refused
     except LogError as err:
         assert "nothing in the log could be read" in str(err) or "not an MCAP file" in str(err)
     assert len([g for g in kb_store.graphs() if "episodic" in g.value]) == 1
+
+
+@pytest.mark.parametrize("where", ["leading magic", "Header opcode", "Header length"])
+def test_recover_reads_past_a_damaged_start_of_file(kb_store, log, tmp_path, where):
+    """The magic and the Header hold no message: a salvage of a log whose first bytes are damaged keeps
+    every message (strict ingest refuses it), under the intact log's identity."""
+    full = ingest(kb_store, log)
+    full_ids = {q.subject.value for q in kb_store.quads() if q.subject.value.startswith(DETECTION)}
+    data = bytearray(log.read_bytes())
+    header_at = top_level_records(bytes(data))[0][0]
+    if where == "leading magic":
+        data[2] ^= 0x20
+    elif where == "Header opcode":
+        data[header_at] = 0x9D
+    else:
+        data[header_at + 1:header_at + 9] = b"\0" * 8
+    damaged = tmp_path / "copy" / log.name
+    damaged.parent.mkdir()
+    damaged.write_bytes(bytes(data))
+    with pytest.raises(LogError):
+        ingest(kb_store, damaged)
+    report = ingest(kb_store, damaged, IngestOptions(recover=True))
+    assert report.log_id == full.log_id and report.data_lost
+    assert report.placed == full.placed
+    assert {q.subject.value for q in kb_store.quads() if q.subject.value.startswith(DETECTION)} == full_ids
+    assert len([g for g in kb_store.graphs() if "episodic" in g.value]) == 1
+
+
+def test_recover_still_refuses_a_file_that_is_no_mcap_log(kb_store, tmp_path):
+    path = tmp_path / "notes.mcap"
+    path.write_bytes(b"just some text, not a log at all" * 10)
+    with pytest.raises(LogError, match="not an MCAP file"):
+        ingest(kb_store, path, IngestOptions(recover=True))

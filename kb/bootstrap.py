@@ -12,6 +12,7 @@ of the content marker; such a graph belongs to the user and is never rewritten h
 from __future__ import annotations
 
 import hashlib
+import weakref
 from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
@@ -97,7 +98,8 @@ def ensure_ontology(store: Store, *, force: bool = False) -> dict[NamedNode, boo
 
     A graph edited by the user (:func:`is_edited`) is kept unless ``force``. Idempotent; returns, per
     graph, whether it was (re)written. The graphs that change are written in one atomic update
-    (``replace_graphs``), so a crash never leaves a new ontology beside old shapes.
+    (``replace_graphs``), so a crash never leaves a new ontology beside old shapes. What they held before
+    is kept until :func:`forget_undo`, so that a command refused later can put it back (:func:`undo`).
     """
     written: dict[NamedNode, bool] = {}
     changes = {}
@@ -106,8 +108,31 @@ def ensure_ontology(store: Store, *, force: bool = False) -> dict[NamedNode, boo
         if stale:
             changes[item.graph] = item.with_marker()
         written[item.graph] = stale
-    store.replace_graphs(changes)
+    if changes:
+        before = {g: [Triple(q.subject, q.predicate, q.object) for q in store.quads(g)] for g in changes}
+        store.replace_graphs(changes)
+        _undo.setdefault(store, {}).update({g: t for g, t in before.items() if g not in _undo.get(store, {})})
     return written
+
+
+#: Store -> the packaged graphs ``ensure_ontology`` rewrote for the command under way, as they were before.
+_undo: "weakref.WeakKeyDictionary[Store, dict[NamedNode, list[Triple]]]" = weakref.WeakKeyDictionary()
+
+
+def undo(store: Store) -> bool:
+    """Put the graphs ``ensure_ontology`` rewrote in ``store`` back as they were (one atomic update): a
+    command refused after it put the packaged ontology in leaves the store exactly as it was. True when
+    anything was put back."""
+    before = _undo.pop(store, None)
+    if not before:
+        return False
+    store.replace_graphs(before)
+    return True
+
+
+def forget_undo(store: Store) -> None:
+    """The command succeeded: what ``ensure_ontology`` wrote stays."""
+    _undo.pop(store, None)
 
 
 def ensure_commonsense(store: Store) -> bool:
@@ -123,5 +148,6 @@ def ensure_commonsense(store: Store) -> bool:
     return stale
 
 
-__all__ = ["ensure_ontology", "is_edited", "edited_marker", "ensure_commonsense", "commonsense", "is_current", "ontology", "shapes", "packaged",
+__all__ = ["ensure_ontology", "undo", "forget_undo", "is_edited", "edited_marker", "ensure_commonsense",
+           "commonsense", "is_current", "ontology", "shapes", "packaged",
            "resource_bytes", "PackagedGraph", "ONTOLOGY_FILE", "SHAPES_FILE", "COMMONSENSE_FILE"]

@@ -21,7 +21,8 @@ def test_learn_then_export_map_is_refused_until_learned_again(cli, logs: Path, t
     assert cli("--store", store, "-q", "ingest", str(logs)).code == 0
     assert cli("--store", store, "-q", "learn").code == 0  # no map yet: clusters in no region
     assert cli("--store", store, "-q", "sim", "export-map").code == 0
-    for argv in (["where", "bottle"], ["misplaced"], ["explain", "bottle"]):
+    for argv in (["where", "bottle"], ["misplaced"], ["explain", "bottle"],
+                 ["plot", "placement", "bottle", "-o", str(tmp_path / "bottle.png")]):
         stale = cli("--store", store, *argv)
         assert stale.code == 1, (argv, stale)
         assert "run `tidykb learn` again" in stale.err and stale.out == ""

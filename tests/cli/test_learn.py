@@ -133,7 +133,9 @@ def test_learn_where_misplaced_and_plot(cli, changed_habits, tmp_path):
 
 def test_verbs_without_models(cli, tmp_path):
     location = str(tmp_path / "empty")
-    assert cli("--store", location, "where", "cup").code == 1
-    assert cli("--store", location, "misplaced").code == 2
+    # No models is a failure (exit 1) for every verb that needs them, each one "tidykb: error:" line.
+    for verb in (("where", "cup"), ("misplaced",)):
+        result = cli("--store", location, *verb)
+        assert result.code == 1 and result.err.startswith("tidykb: error: no placement model"), result
     assert cli("--store", location, "learn").code == 1
     assert cli("--store", location, "plot", "placement", "cup", "-o", str(tmp_path / "c.png")).code == 1

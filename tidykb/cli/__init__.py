@@ -41,6 +41,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def error_line(message: str, limit: int = 1000) -> str:
+    """``tidykb: error: MESSAGE``, cut to at most ``limit`` characters (a parser may echo a whole input)."""
+    head = "tidykb: error: "
+    room = limit - len(head)
+    if len(message) > room:
+        message = cut(message, room - len(f"... ({len(message):,} more characters)"))
+    return head + message
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -52,7 +61,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except TidyKBError as err:
         # One line of a sane length, whatever the message quotes (a parser may echo a whole input).
         lines = str(err).splitlines() or [type(err).__name__]
-        print(f"tidykb: error: {cut(lines[0], 1000)}", file=sys.stderr)
+        print(error_line(lines[0]), file=sys.stderr)
         return err.exit_code
     except KeyboardInterrupt:
         print("tidykb: interrupted", file=sys.stderr)
@@ -61,6 +70,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         # stdout closed early (`tidykb export | head`): not an error of ours.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
+    except OSError as err:  # after BrokenPipeError, one of them
+        # A path the file system refuses (a name too long, no permission, a full disk): nothing was written
+        # (every store write is one atomic step), so a failure like any other, in one line.
+        where = f": {err.filename}" if err.filename is not None else ""
+        print(error_line(f"{err.strerror or type(err).__name__}{where}"), file=sys.stderr)
+        return EXIT_FAILURE
     return EXIT_OK if code is None else int(code)
 
 

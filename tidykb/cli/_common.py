@@ -15,12 +15,22 @@ from kb.store import Store, open_store
 @contextlib.contextmanager
 def store_from(args: argparse.Namespace, *, read_only: bool = False) -> Iterator[Store]:
     """The store of ``--store``; ``read_only`` for verbs that only read (they share a store on disk with
-    each other). Notes what opening it cleaned up after an interrupted write."""
+    each other). Notes what opening it cleaned up after an interrupted write. When the block raises (a
+    refused command), the packaged ontology and shapes that ``bootstrap.ensure_ontology`` put in during it
+    are taken out again (`bootstrap.undo`)."""
+    from kb import bootstrap
+
     store = open_store(args.store, read_only=read_only)
     for line in getattr(store, "recovered", ()):
         note(args, f"tidykb: {line} (left by an interrupted write)")
     try:
         yield store
+    except BaseException:
+        # Refused: the packaged ontology the verb put in first goes too (the store exactly as it was).
+        bootstrap.undo(store)
+        raise
+    else:
+        bootstrap.forget_undo(store)
     finally:
         store.close()
 

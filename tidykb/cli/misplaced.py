@@ -6,7 +6,7 @@ import json
 import sys
 
 from kb import bootstrap, derived
-from kb.errors import EXIT_OK, UsageError
+from kb.errors import EXIT_OK, TidyKBError, UsageError
 from tidykb.cli._common import note, store_from
 from tidykb.cli.learn import parse_time
 
@@ -53,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
         derived.require_current(store)  # placements learned from another map: refused
         context = MisplacedContext.load(store)
         if not context.models:
-            raise UsageError("no placement models in the store: run `tidykb learn` first")
+            raise TidyKBError("no placement models in the store: run `tidykb learn` first")
         found = misplaced(store, below=args.threshold, patrol=args.patrol, min_confidence=args.min_confidence,
                           by_region=not args.geometric, lookalikes=not args.geometric, context=context,
                           at=args.at, contexts=not args.context_free)

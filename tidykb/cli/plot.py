@@ -7,7 +7,7 @@ import tempfile
 from pathlib import Path
 
 from kb import bootstrap, derived
-from kb.errors import EXIT_FAILURE, EXIT_OK, UsageError
+from kb.errors import EXIT_OK, TidyKBError, UsageError
 from tidykb.cli._common import open_output, store_from
 from tidykb.cli.learn import parse_time
 
@@ -58,14 +58,12 @@ def run_placement(args: argparse.Namespace) -> int:
             try:
                 plot.plot_class(store, cls, out, dpi=args.dpi, at=args.at)
             except LookupError:
-                _no_model(local_name(cls))
-                return EXIT_FAILURE
+                raise TidyKBError(f"no placement model for {local_name(cls)}: run `tidykb learn` first") from None
             print(out)
             return EXIT_OK
         models = stored_places(store)
         if not models:
-            print("tidykb: no placement models in the store: run `tidykb learn` first", file=sys.stderr)
-            return EXIT_FAILURE
+            raise TidyKBError("no placement models in the store: run `tidykb learn` first")
         if out.suffix.lower() == ".png":
             if not out.parent.exists():
                 raise UsageError(f"{args.output}: directory {out.parent} does not exist")
@@ -78,11 +76,6 @@ def run_placement(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _no_model(name: str) -> None:
-    # An error, not a note: it explains exit 1 and must not vanish with --quiet.
-    print(f"tidykb: no placement model for {name}: run `tidykb learn` first", file=sys.stderr)
-
-
 def _plot_to_stdout(store, cls: str, args: argparse.Namespace) -> int:
     """``-o -``: render into a private temporary file (matplotlib picks the format by name), then stdout."""
     from reasoner.placement import plot
@@ -92,8 +85,7 @@ def _plot_to_stdout(store, cls: str, args: argparse.Namespace) -> int:
         try:
             png = plot.plot_class(store, cls, Path(tmp) / "placement.png", dpi=args.dpi, at=args.at)
         except LookupError:
-            _no_model(local_name(cls))
-            return EXIT_FAILURE
+            raise TidyKBError(f"no placement model for {local_name(cls)}: run `tidykb learn` first") from None
         with open_output("-") as out:
             out.write(png.read_bytes())
     return EXIT_OK

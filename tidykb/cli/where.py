@@ -6,7 +6,7 @@ import json
 import sys
 
 from kb import bootstrap, derived
-from kb.errors import EXIT_FAILURE, EXIT_OK
+from kb.errors import EXIT_OK, TidyKBError
 from tidykb.cli._common import store_from
 from tidykb.cli.learn import parse_time
 
@@ -37,10 +37,8 @@ def run(args: argparse.Namespace) -> int:
         derived.require_current(store)  # placements learned from another map: refused
         cls = class_arg(args, args.cls, store)
         model = stored_places(store, cls, at=args.at).get(cls)
-    if model is None:
-        print(f"tidykb: no placement model for {local_name(cls)}: run `tidykb learn` (or it was never seen)",
-              file=sys.stderr)
-        return EXIT_FAILURE
+        if model is None:
+            raise TidyKBError(f"no placement model for {local_name(cls)}: run `tidykb learn` (or it was never seen)")
     if args.format == "json":
         json.dump({"class": cls, "model": model.model, "fitted_at": model.fitted_at, "samples": model.sample_count,
                    "covariance_type": model.covariance_type, "components": model.n_components,

@@ -210,16 +210,25 @@ def check_damaged(part: Part, path: Path, what: str, reference: dict, lab: Label
     if kept and salvaged.report.log_id != reference["log_id"]:
         part.fail(f"{what}: the salvage has another identity ({salvaged.report.log_id})")
     if with_store:
+        # Over the intact log, a salvage is refused (never written over a fuller copy); into a store of its
+        # own it is the same log, which a clean ingest of the intact file then replaces: one graph.
         store = reference["store"]
         try:
-            ingest(store, path, IngestOptions(recover=True), lab)
+            if ingest(store, path, IngestOptions(recover=True), lab).data_lost:
+                part.fail(f"{what}: a salvage was written over the intact log")
+        except InputError:
+            pass  # refused (a damage nothing reads, in padding, is read as the intact log and written)
+        fresh = open_store("memory:")
+        try:
+            ingest(fresh, path, IngestOptions(recover=True), lab)
         except LogError:
             pass
-        episodic = [g for g in store.graphs() if graphs.is_episodic(g)]
-        if len(episodic) != 1:
-            part.fail(f"{what}: {len(episodic)} graphs for one log after salvage over the intact log")
-            part.doubled += 1
-        ingest(store, reference["path"], IngestOptions(), lab)  # back to the intact log
+        ingest(fresh, reference["path"], IngestOptions(), lab)
+        for name, s in (("over the intact log", store), ("then the intact log", fresh)):
+            episodic = [g for g in s.graphs() if graphs.is_episodic(g)]
+            if len(episodic) != 1:
+                part.fail(f"{what}: {len(episodic)} graphs for one log after the salvage {name}")
+                part.doubled += 1
 
 
 def damage_part(name: str, logs: list[Path], n: int, rng: random.Random, lab: LabelMap, work: Path, *,

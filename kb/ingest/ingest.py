@@ -49,6 +49,7 @@ from kb.ingest.reader import LogError, LogReader, ReadReport
 from kb.ingest.tf_buffer import NS, TFBuffer, TransformError, yaw_of
 from kb.errors import InputError, UsageError
 from kb.store import Store
+from kb.vocab import NAMESPACE
 
 # Reasons a detection is not placed (keys of IngestReport.dropped).
 NO_TRANSFORM = "no transform at its time"
@@ -680,7 +681,7 @@ def ingest_many(store: Store, paths: Iterable[str | os.PathLike[str]], options: 
 
     with ThreadPoolExecutor(max_workers=writers, thread_name_prefix="tidykb-ingest") as pool:
         def flush(batch: list[tuple[int, LogGraph]]) -> None:
-            good = _checked(batch, quota, paths, results)
+            good = _not_worse(store, _checked(batch, quota, paths, results), paths, results)
             for i, _ in batch:
                 if isinstance(results[i], InputError):
                     report(i)
@@ -744,6 +745,26 @@ def _checked(batch: list[tuple[int, LogGraph]], quota: list[int], paths: list,
     for _, b in good:
         b.report.seconds += (time.perf_counter() - started) / len(good)
     return good
+
+
+def _not_worse(store: Store, batch: list[tuple[int, LogGraph]], paths: list,
+               results: list) -> list[tuple[int, LogGraph]]:
+    """The logs of a batch to write: a salvage (``--recover`` of a damaged log) is not written over the
+    same log's graph when that holds at least as many detections (the intact file, ingested before, or a
+    better salvage): replacing it would lose data that the store has. Those become an ``InputError``."""
+    out = []
+    for i, b in batch:
+        if b.report.data_lost:
+            rows = store.query(f"SELECT (COUNT(?d) AS ?n) WHERE {{ GRAPH <{b.graph.value}> "
+                               f"{{ ?d a <{NAMESPACE}Detection> }} }}")
+            held = int(next(iter(rows))["n"].value)  # type: ignore[union-attr,index]
+            if held and held >= b.report.placed:
+                results[i] = InputError(f"not written: the store holds this log with {held} detections, the "
+                                        f"salvage only {b.report.placed} (`tidykb forget` the log first to replace "
+                                        "it)", source=str(paths[i]))
+                continue
+        out.append((i, b))
+    return out
 
 
 def _write(store: Store, batch: list[LogGraph]) -> None:

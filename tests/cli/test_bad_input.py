@@ -28,7 +28,7 @@ def one_line(result, code: int) -> str:
     assert result.code == code, result
     lines = [line for line in result.err.splitlines() if line.startswith("tidykb: error:")]
     assert len(lines) == 1 and "Traceback" not in result.err, result.err
-    assert len(lines[0]) < 1100, len(lines[0])
+    assert len(lines[0]) <= 1000, len(lines[0])  # the README: at most 1,000 characters
     return lines[0]
 
 
@@ -169,3 +169,51 @@ def test_a_triple_term_written_by_an_update_does_not_crash_validate_or_export(st
                                      str(tmp_path / "tt.jsonld")), 2)
     assert not (tmp_path / "tt.jsonld").exists()
     assert cli("--store", str(store), "export", "-o", str(tmp_path / "all.nq")).code == 0
+
+
+@pytest.mark.parametrize("verb", [("where", "nosuchclassxyz"), ("where", "bottle"), ("misplaced",),
+                                  ("plot", "placement", "bottle", "-o", "{tmp}/p.png"),
+                                  ("plan", "--all-misplaced", "-o", "{tmp}/plan"),
+                                  ("onto", "add-class", "cup", "--parent", "Drinkware")])
+def test_a_refusal_on_a_fresh_store_writes_nothing_not_even_the_ontology(cli, tmp_path, verb):
+    """Verbs put the packaged ontology into a store before they look; a refusal takes it out again."""
+    fresh = tmp_path / "fresh"
+    assert cli("--store", str(fresh), "info").code == 0
+    result = cli("--store", str(fresh), *(a.format(tmp=tmp_path) for a in verb))
+    assert result.code in (1, 2), result
+    one_line(result, result.code)
+    assert state(fresh)[1] == []
+
+
+def test_a_refusal_keeps_the_ontology_a_store_had(store, cli):
+    before = state(store)
+    one_line(cli("--store", str(store), "where", "bottle"), 1)  # no models learned
+    assert state(store) == before
+
+
+def test_a_file_name_the_file_system_refuses_is_one_line(store, cli, tmp_path):
+    long = "x" * 300
+    before = state(store)
+    for args in (("ingest", str(tmp_path / f"{long}.mcap")), ("load", str(tmp_path / f"{long}.ttl")),
+                 ("export", "-o", str(tmp_path / f"{long}.nq")), ("forget", long)):
+        assert "File name too long" in one_line(cli("--store", str(store), *args), 1), args
+    assert state(store) == before
+    assert "File name too long" in one_line(cli("--store", str(tmp_path / long), "info"), 1)
+
+
+def test_quiet_class_resolution_prints_only_the_error(store, cli):
+    result = cli("--store", str(store), "-q", "where", "mug")  # resolved through the lexicon (MiniLM)
+    assert result.err.splitlines() == [one_line(result, 1)], result.err
+
+
+def test_a_salvage_does_not_replace_a_fuller_copy_of_the_log(store, cli, tmp_path):
+    log = tmp_path / "copy" / "good.mcap"
+    log.parent.mkdir()
+    data = (tmp_path / "good.mcap").read_bytes()
+    log.write_bytes(data[:len(data) * 2 // 3])  # the same log, cut
+    before = state(store)
+    assert "not written: the store holds this log with" in one_line(
+        cli("--store", str(store), "ingest", "--recover", str(log)), 1)
+    assert state(store) == before
+    fresh = tmp_path / "fresh"  # where the store has no copy, the salvage is written
+    assert cli("--store", str(fresh), "ingest", "--recover", str(log)).code == 3

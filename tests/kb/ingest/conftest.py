@@ -21,6 +21,21 @@ def load_ontology(store: Store) -> None:
 
 
 @pytest.fixture
+def intact():
+    """``intact(log)``: the report and the detection IRIs of a clean ingest of ``log`` into a store of its
+    own, what a salvage of a damaged copy is compared with (a salvage is not written over a fuller copy)."""
+    from kb.ingest import ingest
+
+    def clean_ingest(log: Path, prefix: str = "https://w3id.org/tidykb/id/detection/"):
+        store = open_store("memory:")
+        load_ontology(store)
+        report = ingest(store, log)
+        return report, {q.subject.value for q in store.quads() if q.subject.value.startswith(prefix)}
+
+    return clean_ingest
+
+
+@pytest.fixture
 def kb_store(tmp_path: Path) -> Iterator[Store]:
     """An on-disk store holding the ontology."""
     store = open_store(tmp_path / "store")

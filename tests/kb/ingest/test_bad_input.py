@@ -125,10 +125,8 @@ def test_recover_truncated_keeps_the_readable_part(populated, good_log, tmp_path
     assert "truncated" in report.read.problems[0]
 
 
-def test_recover_corrupted_chunk_keeps_later_messages_and_their_indices(populated, good_log, tmp_path):
-    full = ingest(populated, good_log)
-    full_ids = {q.subject.value for q in populated.quads() if q.subject.value.startswith(
-        "https://w3id.org/tidykb/id/detection/good-")}
+def test_recover_corrupted_chunk_keeps_later_messages_and_their_indices(populated, good_log, tmp_path, intact):
+    full, full_ids = intact(good_log, "https://w3id.org/tidykb/id/detection/good-")
     chunks = [r for r in top_level_records(good_log.read_bytes()) if r[1] == CHUNK]
     offset, _, length = chunks[2]
     data = bytearray(good_log.read_bytes())

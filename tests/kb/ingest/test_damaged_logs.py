@@ -87,9 +87,8 @@ def test_a_chunk_turned_into_a_footer_is_refused_not_read_as_an_empty_log(kb_sto
         ingest(kb_store, path)
 
 
-def test_recover_resynchronizes_after_a_zeroed_length_and_keeps_identities(kb_store, log, tmp_path):
-    full = ingest(kb_store, log)
-    full_ids = {q.subject.value for q in kb_store.quads() if q.subject.value.startswith(DETECTION)}
+def test_recover_resynchronizes_after_a_zeroed_length_and_keeps_identities(kb_store, log, tmp_path, intact):
+    full, full_ids = intact(log)
     data = bytearray(log.read_bytes())
     c1 = chunks(bytes(data))[1][0]
     data[c1 + 1:c1 + 9] = b"\0" * 8
@@ -152,13 +151,13 @@ def test_a_log_time_of_2_to_the_63_is_refused_or_dropped_not_a_traceback(kb_stor
 
 @pytest.mark.parametrize("fraction", [0.02, 0.1, 0.3, 0.6])
 def test_a_salvage_of_a_log_cut_inside_its_only_chunk_is_the_same_log_or_refused(kb_store, tmp_path, objects,
-                                                                                  fraction):
+                                                                                  fraction, intact):
     """A log of one chunk (as the simulated home writes them) cut short: --recover keeps the log's identity
     (from the chunk's head), or refuses when nothing is readable; never a second graph for the log."""
     log = tmp_path / "one-chunk.mcap"
     write_patrol_log(log, objects, chunk_size=1 << 20)
     assert len(chunks(log.read_bytes())) == 1
-    full = ingest(kb_store, log)
+    full, _ = intact(log)
     data = log.read_bytes()
     cut = tmp_path / "copy" / log.name
     cut.parent.mkdir()
@@ -168,15 +167,15 @@ def test_a_salvage_of_a_log_cut_inside_its_only_chunk_is_the_same_log_or_refused
         assert report.log_id == full.log_id and report.read.messages > 0
     except LogError as err:
         assert "nothing in the log could be read" in str(err) or "not an MCAP file" in str(err)
+    ingest(kb_store, log)  # the intact file replaces the salvage
     assert len([g for g in kb_store.graphs() if "episodic" in g.value]) == 1
 
 
 @pytest.mark.parametrize("where", ["leading magic", "Header opcode", "Header length"])
-def test_recover_reads_past_a_damaged_start_of_file(kb_store, log, tmp_path, where):
+def test_recover_reads_past_a_damaged_start_of_file(kb_store, log, tmp_path, where, intact):
     """The magic and the Header hold no message: a salvage of a log whose first bytes are damaged keeps
     every message (strict ingest refuses it), under the intact log's identity."""
-    full = ingest(kb_store, log)
-    full_ids = {q.subject.value for q in kb_store.quads() if q.subject.value.startswith(DETECTION)}
+    full, full_ids = intact(log)
     data = bytearray(log.read_bytes())
     header_at = top_level_records(bytes(data))[0][0]
     if where == "leading magic":

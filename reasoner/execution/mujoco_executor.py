@@ -109,6 +109,10 @@ class MujocoExecutor:
         self.injected: list[str] = []
 
     # -- helpers -------------------------------------------------------------------------------------
+    def forget_misses(self, item: str) -> None:
+        """Let every stance be tried again for ``item`` (its neighbours have changed since it was missed)."""
+        self._missed_from.pop(item, None)
+
     def _inject(self, kind: str, rate: float) -> bool:
         if self.forced.get(kind, 0) > 0:
             self.forced[kind] -= 1

@@ -133,7 +133,8 @@ def run_with_replans(env: HomeEnv, task: TidyTask, machine: StateMachine, execut
     * the replans allowed are ``max_replans`` plus one per item of the task (each object of a
       multi-object task may need its own recovery) and one more per item given up on;
     * an item the robot failed to pick up ``PICK_ATTEMPTS`` times, or that was knocked where no region
-      is, is left where it is;
+      is, is left where it is; the first, when another object has been taken from its spot since its
+      last miss, gets one more round of ``PICK_ATTEMPTS`` after everything else (from any stance again);
     * an item none of whose candidate spots is left (each found full, out of the arm's reach or behind
       a door that would not open) is left where it is, or, when it is on the tray, set back down where
       it was found (the physical checks report it as not tidied);
@@ -145,8 +146,11 @@ def run_with_replans(env: HomeEnv, task: TidyTask, machine: StateMachine, execut
     found_on = {i.name: i.spot for i in task.items}
     occupied: set[str] = set()
     given_up: set[str] = set()
+    retried: dict[str, int] = {}  # item -> from which step (over all runs) its second round of picks counts
     shut = [d.name for d in task.doors if not d.open or d.close_after]  # to be shut at the end
-    while runs[-1].terminal is Terminal.REPLAN and len(runs) <= max_replans + len(candidates) + len(given_up):
+    # DONE too: the last plan may have tidied what crowded an item given up on (a second round below).
+    while runs[-1].terminal in (Terminal.REPLAN, Terminal.DONE) and (
+            len(runs) <= max_replans + len(candidates) + len(given_up) + len(retried)):
         for e in runs[-1].trace:
             # A spot found full, or that the arm could not set the item down in, is not planned again;
             # nor is one behind a door that would not open.
@@ -158,11 +162,7 @@ def run_with_replans(env: HomeEnv, task: TidyTask, machine: StateMachine, execut
                 shut.remove(e.step.args[1])  # it would not shut: not asked of every later plan again
         placed = {e.step.args[1] for r in runs for e in r.trace
                   if e.step.action == "place" and e.outcome is Outcome.SUCCEEDED}
-        misses: dict[str, int] = {}
-        for r in runs:
-            for e in r.trace:
-                if e.step.action == "pick" and e.outcome is not Outcome.SUCCEEDED:
-                    misses[e.step.args[1]] = misses.get(e.step.args[1], 0) + 1
+        misses, last_miss, taken_from = _picks(runs, since=retried)
         given_up |= {item for item, n in misses.items() if n >= PICK_ATTEMPTS and item != executor.carrying}
         given_up |= {item for item in candidates if item not in placed and item != executor.carrying
                      and region_of(env, item) is None}
@@ -174,6 +174,18 @@ def run_with_replans(env: HomeEnv, task: TidyTask, machine: StateMachine, execut
                 else:
                     given_up.add(item)
                     del todo[item]
+        if not todo:
+            # Last, a second round of picks for an item missed while other objects crowded it, once they
+            # are gone: an orange behind a baseball glove, both left on the TV stand, is out of the hand's
+            # way only after the glove is tidied.
+            for item in sorted(given_up - retried.keys()):
+                spot = found_on.get(item)
+                if item in last_miss and region_of(env, item) == spot and any(
+                        at > last_miss[item] for other, at in taken_from.get(spot, ()) if other != item):
+                    retried[item] = sum(len(r.trace) for r in runs)
+                    executor.forget_misses(item)
+                    given_up.discard(item)
+                    todo[item] = candidates[item]
         if not todo:
             break
         new = task_from_sim(env, todo, occupied=sorted(occupied), name=f"{task.name}_replan{len(runs)}",
@@ -192,6 +204,28 @@ def run_with_replans(env: HomeEnv, task: TidyTask, machine: StateMachine, execut
             # The task still ended as the last tidy run did: the doors are shut, not the items tidied.
             runs.append(RunResult(runs[-1].terminal, closing.trace, runs[-1].reason))
     return runs, plans
+
+
+def _picks(runs: Sequence[RunResult], since: dict[str, int]
+           ) -> tuple[dict[str, int], dict[str, int], dict[str, list[tuple[str, int]]]]:
+    """Over the steps of all runs, numbered in order: per item, its failed picks (those from step
+    ``since[item]`` on, when it is in its second round) and the step of the last one; per spot, the
+    items picked up from it and when."""
+    misses: dict[str, int] = {}
+    last_miss: dict[str, int] = {}
+    taken_from: dict[str, list[tuple[str, int]]] = {}
+    at = 0
+    for r in runs:
+        for e in r.trace:
+            if e.step.action == "pick":
+                item, spot = e.step.args[1], e.step.args[2]
+                if e.outcome is Outcome.SUCCEEDED:
+                    taken_from.setdefault(spot, []).append((item, at))
+                elif at >= since.get(item, 0):
+                    misses[item] = misses.get(item, 0) + 1
+                    last_miss[item] = at
+            at += 1
+    return misses, last_miss, taken_from
 
 
 def physical_checks(env: HomeEnv, task: TidyTask, runs: Sequence[RunResult]) -> dict[str, bool]:

@@ -107,20 +107,65 @@ def test_three_objects_of_three_classes_are_tidied_in_one_run(tmp_path) -> None:
 
 def test_an_object_that_cannot_be_picked_does_not_stop_the_others(tmp_path) -> None:
     """Every grasp of the first object picked misses (forced perception errors): after PICK_ATTEMPTS
-    failed picks it is left where it is, and a replan tidies the other."""
+    failed picks it is left where it is and a replan tidies the other; the other taken from its spot, it
+    gets a second round of picks, last (here the misses forced are spent: it is tidied too)."""
     from reasoner.execution.sim_task import PICK_ATTEMPTS
 
     env = _env({"bottle_1": ("coffee_table_top", 0.0, -0.08), "cup_1": ("coffee_table_top", 0.25, -0.08)})
+    places = [("dining_table_top", 0.9), ("counter_top", 0.1)]
     try:
-        task = task_from_sim(env, {"bottle_1": [("dining_table_top", 0.9)], "cup_1": [("dining_table_top", 0.9)]})
+        task = task_from_sim(env, {"bottle_1": places, "cup_1": places})
         result = tidy_in_sim(env, task, tmp_path, forced={"grasp": PICK_ATTEMPTS})
         picks = [e for r in result.runs for e in r.trace if e.step.action == "pick"]
         first = picks[0].step.args[1]
         other = ({"bottle_1", "cup_1"} - {first}).pop()
-        assert sum(e.step.args[1] == first and e.outcome is not Outcome.SUCCEEDED for e in picks) >= PICK_ATTEMPTS
-        assert checks.resting_in(env, other, env.home.region("dining_table_top")), _steps(result)
-        assert checks.in_region(env.home.region("coffee_table_top"), env.object_pose(first)[0])
-        assert result.checks[f"{other} at rest in dining_table_top"] and not result.succeeded
+        assert [e.step.args[1] for e in picks[:PICK_ATTEMPTS + 1]] == [first] * PICK_ATTEMPTS + [other]
+        assert all(e.outcome is not Outcome.SUCCEEDED for e in picks[:PICK_ATTEMPTS])
+        assert picks[-1].step.args[1] == first and picks[-1].outcome is Outcome.SUCCEEDED, _steps(result)
+        assert result.succeeded and all(result.checks.values()), result.checks
+        assert all(any(k.startswith(f"{i} at rest in ") for k in result.checks) for i in (first, other))
+    finally:
+        env.close()
+
+
+def test_an_object_that_cannot_be_picked_for_good_is_left_after_its_second_round(tmp_path, monkeypatch) -> None:
+    """Every grasp of one object misses, whatever is taken from beside it: two rounds of PICK_ATTEMPTS
+    (the second after the other object went), then it is left where it is."""
+    from reasoner.execution import handling
+    from reasoner.execution.sim_task import PICK_ATTEMPTS
+
+    take = handling.Hand.take
+    monkeypatch.setattr(handling.Hand, "take",  # a hand that never closes on the bottle
+                        lambda self, item, *a, **k: item != "bottle_1" and take(self, item, *a, **k))
+    env = _env({"bottle_1": ("coffee_table_top", 0.0, -0.08), "cup_1": ("coffee_table_top", 0.25, -0.08)})
+    try:
+        task = task_from_sim(env, {"bottle_1": [("dining_table_top", 0.9)], "cup_1": [("dining_table_top", 0.9)]})
+        result = tidy_in_sim(env, task, tmp_path)
+        picks = [(e.step.args[1], e.outcome) for r in result.runs for e in r.trace if e.step.action == "pick"]
+        assert sum(o is not Outcome.SUCCEEDED for i, o in picks if i == "bottle_1") == 2 * PICK_ATTEMPTS
+        assert result.checks["cup_1 at rest in dining_table_top"] and not result.succeeded
+        assert checks.in_region(env.home.region("coffee_table_top"), env.object_pose("bottle_1")[0])
+    finally:
+        env.close()
+
+
+def test_an_item_crowded_by_another_is_picked_once_that_is_tidied(tmp_path) -> None:
+    """An orange at the back of the TV stand with a baseball glove in front of it, both left there: the
+    plan takes the orange first (its goal is nearer) and the hand cannot get at it; once the glove is
+    tidied, the orange's second round of picks gets it."""
+    env = HomeEnv()
+    env.place({"orange_1": ((6.762, 5.895, 0.5405), -2.235), "baseball_glove_1": ((6.722, 5.716, 0.5505), 3.103)})
+    env.forward()
+    env.settle(0.5)
+    try:
+        task = task_from_sim(env, {"orange_1": [("coffee_table_top", 1.0)],
+                                   "baseball_glove_1": [("dining_table_top", 1.0)]})
+        result = tidy_in_sim(env, task, tmp_path)
+        picks = [(e.step.args[1], e.outcome) for r in result.runs for e in r.trace if e.step.action == "pick"]
+        assert picks[0] == ("orange_1", Outcome.EXECUTION_FAILED), picks  # crowded: the premise of the test
+        glove = picks.index(("baseball_glove_1", Outcome.SUCCEEDED))
+        assert ("orange_1", Outcome.SUCCEEDED) in picks[glove:], picks
+        assert result.succeeded, result.checks
     finally:
         env.close()
 

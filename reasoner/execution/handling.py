@@ -191,9 +191,15 @@ class Hand:
         # Into a cabinet level far below the lowest shoulder, the elbow goes low: the upper arm steep
         # outside, the forearm level under the shelf board above.
         low = front and kinematics.SHOULDER[1] + robot_model.TORSO_RANGE[0] - wrist > LOW_SHELF
-        elbow = "low" if low else None
-        if not (grasping.lift_off(env) and arm.reach(env, kinematics.base_point(standoff, u, v, z), 0.8,
-                                                     torso=torso, roll=roll, elbow=elbow) < 0.05):
+        if not grasping.lift_off(env):
+            return False
+        # Where the elbow chosen misses the approach pose, the other way may not: near the border (a ball
+        # on the fridge's lowest shelf, 0.45 m up) the low elbow runs out of reach 7 cm short.
+        for elbow in (("low", None) if low else (None, "low") if front else (None,)):
+            if arm.reach(env, kinematics.base_point(standoff, u, v, z), 0.8, torso=torso, roll=roll,
+                         elbow=elbow) < 0.05:
+                break
+        else:
             return False
         base.drive_segment(env, work)
         final = None if roll is None else kinematics.roll_for(kinematics.heading_to(work, target), closing, near=roll)

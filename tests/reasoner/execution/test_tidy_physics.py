@@ -334,3 +334,16 @@ def test_a_tall_object_taken_off_the_counter_comes_onto_the_tray_upright(tmp_pat
         assert result.succeeded and checks.resting_in(env, obj, env.home.region("sofa_seat"))
     finally:
         env.close()
+
+
+@pytest.mark.parametrize("obj,goal", [("apple_1", "fridge_shelf_1"), ("orange_1", "bookshelf_level_1")])
+def test_a_ball_goes_onto_a_low_shelf_with_the_elbow_that_reaches(tmp_path, obj, goal) -> None:
+    """Held low to go in under the shelf above, the elbow bent down runs out of reach short of the
+    approach pose for a ball on the fridge's lowest shelf or the bookshelf's: the other elbow is tried
+    (before, both were 'cannot reach', and the ball went back where it was found)."""
+    env = _env({obj: ("coffee_table_top", 0.0, -0.08)})
+    try:
+        result = tidy_in_sim(env, task_from_sim(env, {obj: [(goal, 1.0)]}), tmp_path)
+        assert result.checks.get(f"{obj} at rest in {goal}") and result.succeeded, (result.checks, _steps(result))
+    finally:
+        env.close()

@@ -111,7 +111,9 @@ def ensure_ontology(store: Store, *, force: bool = False) -> dict[NamedNode, boo
     if changes:
         before = {g: [Triple(q.subject, q.predicate, q.object) for q in store.quads(g)] for g in changes}
         store.replace_graphs(changes)
-        _undo.setdefault(store, {}).update({g: t for g, t in before.items() if g not in _undo.get(store, {})})
+        held = _undo.setdefault(store, {})
+        for graph, triples in before.items():  # the state before the command's first write counts
+            held.setdefault(graph, triples)
     return written
 
 

@@ -171,7 +171,12 @@ def check_damaged(part: Part, path: Path, what: str, reference: dict, lab: Label
                   *, truncated: bool, with_store: bool) -> None:
     part.trials += 1
     intact_ids = reference["ids"]
-    expected = set(surviving(reference["path"], lab, destroyed)) if destroyed else set(intact_ids)
+    expected = set(intact_ids)
+    if destroyed:  # many damages touch the same records (a sim day is one chunk): each reference once
+        key = tuple(destroyed)
+        if key not in reference["surviving"]:
+            reference["surviving"][key] = set(surviving(reference["path"], lab, destroyed))
+        expected = reference["surviving"][key]
     part.destroyed += len(set(intact_ids) - expected)
     official = official_reader_accepts(path)
     try:
@@ -240,7 +245,8 @@ def damage_part(name: str, logs: list[Path], n: int, rng: random.Random, lab: La
         built = build_log_graph(log, lab)
         store = open_store("memory:")
         ingest(store, log, IngestOptions(), lab)
-        refs[log] = {"ids": detections(built.ntriples), "log_id": built.report.log_id, "store": store, "path": log}
+        refs[log] = {"ids": detections(built.ntriples), "log_id": built.report.log_id, "store": store, "path": log,
+                     "surviving": {}}
     for i in range(n):
         log = rng.choice(logs)
         data = log.read_bytes()

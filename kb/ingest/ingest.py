@@ -48,8 +48,8 @@ from kb.ingest.bags import BagReader, McapBagReader, is_bag, open_bag
 from kb.ingest.reader import LogError, LogReader, ReadReport
 from kb.ingest.tf_buffer import NS, TFBuffer, TransformError, yaw_of
 from kb.errors import InputError, UsageError
+from kb.queries import select
 from kb.store import Store
-from kb.vocab import NAMESPACE
 
 # Reasons a detection is not placed (keys of IngestReport.dropped).
 NO_TRANSFORM = "no transform at its time"
@@ -755,9 +755,7 @@ def _not_worse(store: Store, batch: list[tuple[int, LogGraph]], paths: list,
     out = []
     for i, b in batch:
         if b.report.data_lost:
-            rows = store.query(f"SELECT (COUNT(?d) AS ?n) WHERE {{ GRAPH <{b.graph.value}> "
-                               f"{{ ?d a <{NAMESPACE}Detection> }} }}")
-            held = int(next(iter(rows))["n"].value)  # type: ignore[union-attr,index]
+            held = sum(int(r["detections"].value) for r in select(store, "ingested_logs", graph=b.graph))
             if held and held >= b.report.placed:
                 results[i] = InputError(f"not written: the store holds this log with {held} detections, the "
                                         f"salvage only {b.report.placed} (`tidykb forget` the log first to replace "

@@ -58,7 +58,7 @@ def run_placement(args: argparse.Namespace) -> int:
             try:
                 plot.plot_class(store, cls, out, dpi=args.dpi, at=args.at)
             except LookupError:
-                raise TidyKBError(f"no placement model for {local_name(cls)}: run `tidykb learn` first") from None
+                raise _no_model(local_name(cls)) from None
             print(out)
             return EXIT_OK
         models = stored_places(store)
@@ -76,6 +76,10 @@ def run_placement(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _no_model(name: str) -> TidyKBError:
+    return TidyKBError(f"no placement model for {name}: run `tidykb learn` first")
+
+
 def _plot_to_stdout(store, cls: str, args: argparse.Namespace) -> int:
     """``-o -``: render into a private temporary file (matplotlib picks the format by name), then stdout."""
     from reasoner.placement import plot
@@ -85,7 +89,7 @@ def _plot_to_stdout(store, cls: str, args: argparse.Namespace) -> int:
         try:
             png = plot.plot_class(store, cls, Path(tmp) / "placement.png", dpi=args.dpi, at=args.at)
         except LookupError:
-            raise TidyKBError(f"no placement model for {local_name(cls)}: run `tidykb learn` first") from None
+            raise _no_model(local_name(cls)) from None
         with open_output("-") as out:
             out.write(png.read_bytes())
     return EXIT_OK

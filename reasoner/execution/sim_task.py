@@ -162,7 +162,7 @@ def run_with_replans(env: HomeEnv, task: TidyTask, machine: StateMachine, execut
                 shut.remove(e.step.args[1])  # it would not shut: not asked of every later plan again
         placed = {e.step.args[1] for r in runs for e in r.trace
                   if e.step.action == "place" and e.outcome is Outcome.SUCCEEDED}
-        misses, last_miss, taken_from = _picks(runs, since=retried)
+        misses, last_miss, taken_from, steps = _picks(runs, since=retried)
         given_up |= {item for item, n in misses.items() if n >= PICK_ATTEMPTS and item != executor.carrying}
         given_up |= {item for item in candidates if item not in placed and item != executor.carrying
                      and region_of(env, item) is None}
@@ -182,7 +182,7 @@ def run_with_replans(env: HomeEnv, task: TidyTask, machine: StateMachine, execut
                 spot = found_on.get(item)
                 if item in last_miss and region_of(env, item) == spot and any(
                         at > last_miss[item] for other, at in taken_from.get(spot, ()) if other != item):
-                    retried[item] = sum(len(r.trace) for r in runs)
+                    retried[item] = steps
                     executor.forget_misses(item)
                     given_up.discard(item)
                     todo[item] = candidates[item]
@@ -207,10 +207,10 @@ def run_with_replans(env: HomeEnv, task: TidyTask, machine: StateMachine, execut
 
 
 def _picks(runs: Sequence[RunResult], since: dict[str, int]
-           ) -> tuple[dict[str, int], dict[str, int], dict[str, list[tuple[str, int]]]]:
+           ) -> tuple[dict[str, int], dict[str, int], dict[str, list[tuple[str, int]]], int]:
     """Over the steps of all runs, numbered in order: per item, its failed picks (those from step
     ``since[item]`` on, when it is in its second round) and the step of the last one; per spot, the
-    items picked up from it and when."""
+    items picked up from it and when; and the number of steps (where the next run's start)."""
     misses: dict[str, int] = {}
     last_miss: dict[str, int] = {}
     taken_from: dict[str, list[tuple[str, int]]] = {}
@@ -225,7 +225,7 @@ def _picks(runs: Sequence[RunResult], since: dict[str, int]
                     misses[item] = misses.get(item, 0) + 1
                     last_miss[item] = at
             at += 1
-    return misses, last_miss, taken_from
+    return misses, last_miss, taken_from, at
 
 
 def physical_checks(env: HomeEnv, task: TidyTask, runs: Sequence[RunResult]) -> dict[str, bool]:

@@ -26,6 +26,11 @@ BASE_RADIUS = 0.25
 TRAY_TOP = 0.315
 TRAY_RIM = 0.02
 TRAY_SPOT = (0.17, 0.0)
+# Damping (N s/m) of the base's planar joints: near critical for its position actuators (ACTUATOR_GAINS),
+# as a wheeled base holds still. At 200 the arm folding overhead shook the base 2 cm each way, and a
+# bottle just set on the tray slid off it.
+BASE_DAMPING = 800
+TORSO_FRONT = 0.04  # the front face of the torso column behind the tray (base frame x, m)
 TRAY_HALF = (0.095, 0.1)  # plate half extents (x, y) about (TRAY_SPOT[0] - 0.01, 0)
 TORSO_RANGE = (0.0, 0.4)
 # The arm folded beside the torso: inside the base footprint, so the base can drive up to furniture.
@@ -39,6 +44,7 @@ GRIPPER_WIDE = 0.125
 # fingertips reach FINGER_TIP beyond the grasp site along the hand, and the fingers are FINGER_WIDTH
 # wide (across the hand, at right angles to the gap) and FINGER_LENGTH long.
 FINGER_INNER = 0.001
+FINGER_OUTER = 0.015  # and its outer face this far beyond it
 FINGER_TIP = 0.02
 FINGER_WIDTH = 0.036
 FINGER_LENGTH = 0.09
@@ -102,8 +108,8 @@ def mjcf_body(x: float, y: float, yaw: float) -> str:
     col = 'group="3" contype="2" conaffinity="1"'
     return f"""
     <body name="base_link" pos="0 0 0">
-      <joint name="base_x" type="slide" axis="1 0 0" damping="200" pos="0 0 0"/>
-      <joint name="base_y" type="slide" axis="0 1 0" damping="200" pos="0 0 0"/>
+      <joint name="base_x" type="slide" axis="1 0 0" damping="{BASE_DAMPING}" pos="0 0 0"/>
+      <joint name="base_y" type="slide" axis="0 1 0" damping="{BASE_DAMPING}" pos="0 0 0"/>
       <joint name="base_yaw" type="hinge" axis="0 0 1" damping="100" pos="0 0 0"/>
       <inertial pos="0 0 0.15" mass="40" diaginertia="1.2 1.2 1.2"/>
       <geom name="base_geom" type="cylinder" size="{BASE_RADIUS} 0.15" pos="0 0 0.16" rgba="{light}" {col}/>
@@ -112,7 +118,7 @@ def mjcf_body(x: float, y: float, yaw: float) -> str:
       <geom name="tray_rim_front" type="box" size="0.005 {TRAY_HALF[1]} {TRAY_RIM / 2}" pos="{TRAY_SPOT[0] - 0.01 + TRAY_HALF[0]} 0 {TRAY_TOP + TRAY_RIM / 2}" rgba="{dark}" {col}/>
       <geom name="tray_rim_left" type="box" size="{TRAY_HALF[0]} 0.005 {TRAY_RIM / 2}" pos="{TRAY_SPOT[0] - 0.01} {TRAY_HALF[1]} {TRAY_TOP + TRAY_RIM / 2}" rgba="{dark}" {col}/>
       <geom name="tray_rim_right" type="box" size="{TRAY_HALF[0]} 0.005 {TRAY_RIM / 2}" pos="{TRAY_SPOT[0] - 0.01} {-TRAY_HALF[1]} {TRAY_TOP + TRAY_RIM / 2}" rgba="{dark}" {col}/>
-      <geom name="torso_column" type="box" size="0.09 0.12 0.3" pos="-0.05 0 0.6" rgba="{grey}" {col}/>
+      <geom name="torso_column" type="box" size="0.09 0.12 0.3" pos="{TORSO_FRONT - 0.09} 0 0.6" rgba="{grey}" {col}/>
       <body name="torso_lift_link" pos="{_v(BASE_TO_TORSO)}" gravcomp="1">
         <joint name="torso_lift_joint" type="slide" axis="0 0 1" range="{TORSO_RANGE[0]} {TORSO_RANGE[1]}" damping="500"/>
         <inertial pos="0 0 0.2" mass="10" diaginertia="0.3 0.3 0.3"/>

@@ -33,6 +33,11 @@ RIM_CLEARANCE = 0.05
 #: behind it leaves less room (the coffee table behind the desk's work pose).
 STANDOFF = 0.3
 STANDOFF_LEAST = 0.12
+#: Back at least this far (m), the robot may also stand off shifted sideways by one of these (m).
+STANDOFF_NEAR = 0.22
+STANDOFF_SIDES = (0.15, 0.3)
+#: How far (m) each finger comes in beside an item taken off the tray (from above).
+TRAY_TAKE_CLEARANCE = 0.012
 #: A wrist this far (m) below the lowest shoulder, in a cabinet level, is reached with the elbow low.
 LOW_SHELF = 0.25
 #: How near (m) its target the hand must get an item to let go of it: farther than a grasp may be
@@ -57,11 +62,19 @@ class Hand:
         self.short = 0.0  # how far short of its axis the hand holds what it holds from the side
 
     def standoff(self, work):
-        """The pose straight back from ``work`` where the robot works over its tray: ``STANDOFF`` back,
-        or as far as there is room for the base (the least: ``STANDOFF_LEAST``)."""
-        for back in np.linspace(STANDOFF, STANDOFF_LEAST, 7):
-            pose = kinematics.base_point(work, -float(back), 0.0, 0.0)[:2] + (work[2],)
-            if base.free_at(self.env, pose[0], pose[1]):
+        """The pose back from ``work`` where the robot works over its tray: ``STANDOFF`` straight back,
+        else as far back as ``STANDOFF_NEAR`` with the base shifted sideways (``STANDOFF_SIDES``), else
+        straight back as far as there is room for the base (the least: ``STANDOFF_LEAST``). At the
+        desk with a bookshelf behind the base, 12 cm straight back left the elbow over the desk's edge:
+        lowering a banana to the tray, the forearm came down on the desk top."""
+        straight = [(float(b), 0.0) for b in np.linspace(STANDOFF, STANDOFF_LEAST, 7)]
+        near = [b for b, _ in straight if b >= STANDOFF_NEAR - 1e-9]
+        shifted = [(b, side * sign) for b in near for side in STANDOFF_SIDES for sign in (1.0, -1.0)]
+        first = [c for c in straight if c[0] >= STANDOFF_NEAR - 1e-9]
+        for back, side in first + shifted + [c for c in straight if c not in first]:
+            pose = kinematics.base_point(work, -back, side, 0.0)[:2] + (work[2],)
+            way = kinematics.base_point(work, -back / 2, side / 2, 0.0)
+            if base.free_at(self.env, pose[0], pose[1]) and base.free_at(self.env, way[0], way[1]):
                 return pose
         return pose
 
@@ -81,11 +94,18 @@ class Hand:
             # Round, any way across will do: across the arm's plane, so the fingers leave along it
             # clear of the object's sides (pointing down in a shelf, the hand may have no room to rise).
             closing = yaw + grasp.across
+            x, y, base_yaw = env.base_pose()
+            on_tray = math.hypot(at[0] - x, at[1] - y) < robot_model.BASE_RADIUS
             if shape != "box":  # on the tray, as it was set down there (``_tray_target``)
-                x, y, base_yaw = env.base_pose()
-                on_tray = math.hypot(at[0] - x, at[1] - y) < robot_model.BASE_RADIUS
                 closing = base_yaw if on_tray else kinematics.heading_to(env.base_pose(), at) + math.pi / 2
-            return grasping.pinch_at(env, item, at, h, grasp.opening, grasp.close, closing)
+            opening = grasp.opening
+            if on_tray:
+                # Where the robot set it down itself, the fingers need not come in as wide as for an
+                # object only seen: narrower, the one nearest the torso keeps clear of it (a potted plant
+                # that fills the tray's depth: the rear finger came down on the torso column).
+                opening = min(opening, max(grasp.width / 2 + TRAY_TAKE_CLEARANCE - robot_model.FINGER_INNER,
+                                           grasp.close + 0.005))
+            return grasping.pinch_at(env, item, at, h, opening, grasp.close, closing)
         heading = kinematics.heading_to(env.base_pose(), at)
         offset, width = grasps.side_fit(shape, size, grasp.hold, grasps.extent_along(shape, size, heading - yaw),
                                         grasps.extent_along(shape, size, heading + math.pi / 2 - yaw))
@@ -105,7 +125,12 @@ class Hand:
         turn, across, depth = grasping.tray_lie(length, width) if grasp.top else (0.0, width, length)
         # Held short of its axis, the object stands that much ahead of the hand: its centre on the spot.
         short = 0.0 if grasp.top else self.short
-        point = grasping.tray_point(self.env, height / 2, grasp.hold, grasping.tray_height(across, depth), short, depth)
+        # Pinched from above with the fingers closing along the base, the one behind needs room before the
+        # torso: a backpack lying on the rims 3 mm from the plate's back edge was set down, but the hand
+        # coming down to take it off again met the torso column.
+        least = grasping.finger_room(grasp.opening, turn + math.pi / 2) if grasp.top else 0.0
+        point = grasping.tray_point(self.env, height / 2, grasp.hold, grasping.tray_height(across, depth), short,
+                                    depth, least)
         return point, self.env.base_pose()[2] + turn + math.pi / 2
 
     def onto_tray(self, item: str, shape: str, size, grasp: grasps.Grasp, work) -> bool:

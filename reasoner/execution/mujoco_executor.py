@@ -54,6 +54,9 @@ STUCK_FRICTION = 200.0
 OPENED = math.radians(60)
 #: Pulls on a door's handle to open it (each from the stance for the angle it is at).
 OPEN_PULLS = 3
+#: Pushes to shut a door, as long as each makes headway: a cupboard door opened to 96 degrees went
+#: 79, 43 and 10 degrees in three, and was left 10 degrees open.
+CLOSE_PUSHES = 5
 #: Room (m) the arm needs between the shoulder and an open door, to change poses out to the side.
 WORK_ROOM = 0.45
 #: Above this door angle (rad) the robot closes a door by its free edge, not its handle, down to
@@ -455,7 +458,7 @@ class MujocoExecutor:
         # From a stance outside its swing: a wide-open door's handle faces away, so the hand pushes
         # it by its free edge (beside a wall to ``EDGE_HANDOVER``), then pulls it shut by its handle.
         # The first push is from the stance it was opened from.
-        for pushes in range(OPEN_PULLS):
+        for pushes in range(CLOSE_PUSHES):
             start = env.door_angle(door)
             if start <= checks.DOOR_SHUT:
                 break

@@ -28,6 +28,8 @@ TRAY_AHEAD = 0.42
 #: 0.42 m with the hand 1.27 m high (a bottle taken off the counter, held from the side near its top),
 #: the forearm came down onto the bottle and tipped it over in the hand; a vase the same.
 TRAY_IN = 0.55
+#: How far (m) the fingers of a hand pinching on the tray keep from the torso column (``finger_room``).
+TORSO_CLEARANCE = 0.015
 #: How far a held object is lifted off a surface before it is carried away (m).
 LIFT = 0.15
 #: How close the grasp site must be to the object centre (beyond its footprint radius) to hold it.
@@ -38,6 +40,9 @@ GRASP_TOLERANCE = 0.03
 FINGER_HALF = robot.FINGER_WIDTH / 2
 #: How high above its spot (m) a hand pointing down comes in over an object, and leaves.
 TOP_RISE = 0.12
+#: Shares of the way over to above its target (at the height it is held) that a hand pointing down
+#: tries in turn before it goes down (`set_down_from_above`).
+LEVEL_SHARES = (1.0, 0.8, 0.6, 0.4)
 #: A finger stopped at least this far (m) short of where it was told to close is resting on something.
 BLOCKED = 0.001
 #: How far out ahead of the shoulder (m) the hand passes on its way over a spot to the side (`_via_front`).
@@ -74,17 +79,28 @@ def tray_height(length_across: float, depth: float) -> float:
 
 
 def tray_point(env: HomeEnv, half_height: float, hold: float, underside: float = TRAY_TOP,
-               short: float = 0.0, depth: float = 0.0) -> tuple[float, float, float]:
+               short: float = 0.0, depth: float = 0.0, least: float = 0.0) -> tuple[float, float, float]:
     """Where the grasp site goes to stand a held object (held ``hold`` above its centre, ``short`` of
     its axis towards the torso, ``depth`` deep along the base) on the tray: its centre on the tray's
     spot, or as near it as keeps it clear of the torso and the front rim: by ``TRAY_MARGIN``, or by half
     the room left where the object nearly fills the tray's depth (a 16 cm pot set 3 mm from the front
     rim was let go with its edge on it, by the few millimetres the hand and the base are off, and
-    tipped back against the torso)."""
+    tipped back against the torso). ``least``: the centre at least this far ahead of the base (room for
+    the fingers behind it), where it rests on the rims (``underside`` above the plate) and so may
+    overhang the front rim."""
     slack = TRAY_FRONT - TRAY_BACK - depth
     margin = min(TRAY_MARGIN, slack / 2) if slack > 0 else 0.003
     x = float(np.clip(TRAY[0], TRAY_BACK + depth / 2 + margin, max(TRAY_FRONT - depth / 2 - margin, TRAY_BACK + depth / 2 + margin)))
+    if underside > TRAY_TOP:
+        x = max(x, least)
     return base_point(env.base_pose(), x - short, TRAY[1], underside + half_height + hold + 0.005)
+
+
+def finger_room(opening: float, closing_from_forward: float) -> float:
+    """How far ahead of the base (m) the centre of an object pinched from above must be for the fingers,
+    at ``opening``, closing at ``closing_from_forward`` (rad) from the base's forward axis, to keep
+    ``TORSO_CLEARANCE`` from the torso column behind the tray."""
+    return robot.TORSO_FRONT + TORSO_CLEARANCE + (opening + robot.FINGER_OUTER) * abs(math.cos(closing_from_forward))
 
 
 def on_tray(env: HomeEnv, object_id: str, half_height: float) -> bool:
@@ -278,6 +294,16 @@ def set_down_from_above(env: HomeEnv, target: Sequence[float], closing: float, o
     pose = env.base_pose()
     above = np.asarray(target, dtype=float) + np.array([0.0, 0.0, TOP_RISE])
     roll = roll_for(heading_to(pose, above), closing, near=float(env.data.ctrl[actuator(env, robot.ARM_JOINTS[-1])]))
+    site = env.grasp_site_pose()[0]
+    if site[2] > above[2] + 0.02:
+        # Over to above the target at the height the hand holds the object, then down: the straight line
+        # down from a desk top to a tray that the base could only back 12 cm away from the desk (a
+        # bookshelf behind it) ran the fingers and the banana through the desk's edge. Where straight over
+        # the target is out of reach at that height (too near the shoulder), as far towards it as reaches.
+        for share in LEVEL_SHARES:
+            point = site + share * (np.array([above[0], above[1], site[2]]) - site)
+            if reach(env, point, 0.6 * share, roll=roll) < math.inf:
+                break
     if reach(env, above, 0.9, roll=roll) == math.inf:
         return False
     if reach(env, target, 0.5, roll=roll_for(heading_to(pose, target), closing, near=roll)) > GRASP_TOLERANCE:

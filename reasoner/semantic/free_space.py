@@ -89,12 +89,14 @@ class Obstacle:
 
 @dataclass(frozen=True)
 class Surface:
-    """A region's support surface: an oriented rectangle at height ``z`` (its floor)."""
+    """A region's support surface: an oriented rectangle at height ``z`` (its floor), with ``height`` of
+    room above it (to the board of the level above, for a shelf level)."""
 
     centre: tuple[float, float]
     yaw: float
     half: tuple[float, float]
     z: float
+    height: float = math.inf
 
     @property
     def area(self) -> float:

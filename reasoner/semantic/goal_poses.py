@@ -120,9 +120,10 @@ def region_surfaces(store: Store) -> tuple[dict[str, Surface], dict[str, str | N
         node = str(r["node"])
         if parent[node] in regions or r["hx"] is None or r["hy"] is None:
             continue
-        z = float(r["z"] or 0.0) - float(r["hz"] or 0.0)
+        hz = float(r["hz"] or 0.0)  # type: ignore[arg-type]
+        z = float(r["z"] or 0.0) - hz  # type: ignore[arg-type]
         out[node] = Surface((float(r["x"]), float(r["y"])), float(r["yaw"] or 0.0),  # type: ignore[arg-type]
-                            (float(r["hx"]), float(r["hy"])), z)  # type: ignore[arg-type]
+                            (float(r["hx"]), float(r["hy"])), z, 2 * hz if hz > 0 else math.inf)  # type: ignore[arg-type]
     return out, parent
 
 
@@ -201,10 +202,11 @@ def cluster_spread(covariance: np.ndarray) -> float:
 
 # -- reserving goal poses ---------------------------------------------------------------------------------
 def on_surface(surface: Surface, position: Sequence[float], radius: float) -> bool:
-    """An object centred at ``position`` stands on (or overhangs) the surface."""
+    """An object centred at ``position`` stands on (or overhangs) the surface: not above the room over it
+    (a shelf level's: what stands on the shelf's top is on the top, not on the level under it)."""
     u, v = surface.to_local(np.array(position[:2]))[0]
     return (abs(u) <= surface.half[0] + radius and abs(v) <= surface.half[1] + radius
-            and -0.05 <= position[2] - surface.z <= ON_SURFACE)
+            and -0.05 <= position[2] - surface.z <= min(ON_SURFACE, surface.height))
 
 
 def reserve(items: Sequence[ItemRequest], seen: Sequence[SeenObject], surfaces: Mapping[str, Surface],

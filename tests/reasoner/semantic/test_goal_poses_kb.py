@@ -148,3 +148,18 @@ def test_an_object_not_seen_again_still_stands_where_it_was() -> None:
     before = [_obj("Book", 1.0, 1.0), _obj("Book", 1.3, 1.0), _obj("Book", 3.0, 1.0)]
     latest = [_obj("Book", 1.3, 1.0), _obj("Book", 5.0, 0.5)]  # one new book, two not seen again
     assert still_standing(latest, latest, before) == [before[0], before[2]]  # which one moved is unknown
+
+
+def test_what_stands_on_a_shelf_top_takes_no_room_on_the_level_under_it() -> None:
+    """The entrance shelf's second level is 38 cm high; the toothbrush and the umbrella lying on the
+    shelf's top, 43 cm above the level's floor, were counted on the level as well, and the hair drier
+    found no room on the level it is kept on."""
+    from reasoner.semantic.free_space import Surface
+    from reasoner.semantic.goal_poses import on_surface
+
+    level = Surface((0.21, 2.6), math.pi / 2, (0.415, 0.175), 0.5, 0.38)
+    top = Surface((0.2, 2.6), math.pi / 2, (0.415, 0.165), 0.9, 0.4)
+    on_top, on_level = (0.16, 2.62, 0.935), (0.13, 2.53, 0.55)
+    assert on_surface(top, on_top, 0.05) and not on_surface(level, on_top, 0.05)
+    assert on_surface(level, on_level, 0.05) and not on_surface(top, on_level, 0.05)
+    assert on_surface(Surface((0.2, 2.6), 0.0, (0.4, 0.4), 0.5), (0.2, 2.6, 0.93), 0.05)  # no height: 45 cm

@@ -393,11 +393,11 @@ def misplaced(store: Store, *, below: float = MISPLACED_BELOW, patrol: str | Non
     * its best detection is below ``min_confidence`` (single low-score detections are mostly the
       detector's false positives), or the spot was seen more confidently as another class on the
       patrol (a look-alike confusion);
-    * ``by_region``: the semantic-map region it rests in (`Locator.resting_region`) holds one of the
-      class's places (a low-density
-      spot of a region where the class is kept), or memory saw the class in that region on at least
-      ``min_days`` distinct days of the model's window (a rare habit too sparse for a mixture component,
-      such as forks on the dining table at lunch; a misplaced object is put away within a day or so);
+    * ``by_region`` (`usual_in_region`): memory saw the class in the semantic-map region it rests in
+      (`Locator.resting_region`) on at least ``min_days`` distinct days of the model's window (a
+      low-density spot of a region where the class is kept, or a rare habit too sparse for a mixture
+      component, such as forks on the dining table at lunch; a misplaced object is put away within a
+      day or so), or the region holds one of the class's places and the object is at that place;
     * ``lookalikes``: it was seen once, at a spot usual for a class memory has seen this one confused
       with (`MisplacedContext.lookalikes`: a hair drier reported as a toothbrush where hair driers are
       kept), unless the home has one object of that class (`MisplacedContext.instances`) and the patrol
@@ -438,8 +438,9 @@ def misplaced(store: Store, *, below: float = MISPLACED_BELOW, patrol: str | Non
         rests = ctx.locator.resting_region(region, pos)
         if ratio is not None and ratio < OUT_OF_CONTEXT_RATIO:
             pass  # at a place of its class that belongs to another time: the region rules do not excuse it
-        elif by_region and rests is not None and (rests in usual.get(cls, ())
-                                                  or ctx.region_days(cls, keys.get(cls)).get(rests, 0) >= min_days):
+        elif by_region and rests is not None and usual_in_region(
+                models[cls], pos, rests in usual.get(cls, ()), ctx.region_days(cls, keys.get(cls)).get(rests, 0),
+                min_days):
             continue
         if lookalikes and len(g) == 1 and any(
                 other in models and models[other].probability(pos.reshape(1, 3))[0] >= below
@@ -451,8 +452,19 @@ def misplaced(store: Store, *, below: float = MISPLACED_BELOW, patrol: str | Non
     return sorted(out, key=lambda m: (m.probability, m.cls))
 
 
-__all__ = ["misplaced", "Misplaced", "MisplacedContext", "patrol_sightings", "MISPLACED_BELOW", "MIN_CONFIDENCE",
+__all__ = ["misplaced", "Misplaced", "MisplacedContext", "patrol_sightings", "usual_in_region", "MISPLACED_BELOW", "MIN_CONFIDENCE",
            "MIN_REGION_DAYS", "MIN_CONTEXT_SHARE", "MIN_LOOKALIKE", "SAME_OBJECT", "SAME_SPOT"]
+
+
+def usual_in_region(model, position: np.ndarray, has_place: bool, days: int, min_days: int = MIN_REGION_DAYS) -> bool:
+    """Whether the region an object of a class rests in excuses its low probability: memory saw the class
+    there on at least ``min_days`` days (a habit, however sparse), or the region holds one of the class's
+    places (``has_place``) and the object is at it, within ``AT_PLACE`` standard deviations of a place of
+    ``model``. A place seen on fewer days excuses no more than its own spot: the clock seen on the
+    coffee table on two days made a place there, and a clock left 40 cm from it went unflagged."""
+    if days >= min_days:
+        return True
+    return has_place and bool(np.min(_mahalanobis(model, position)) <= AT_PLACE)
 
 
 def _mahalanobis(model, position: np.ndarray) -> np.ndarray:

@@ -190,3 +190,21 @@ def test_a_look_alike_seen_firmly_elsewhere_is_not_what_a_single_sighting_misrea
                                                          group("Book", (6.39, 0.50, 0.41), 0.90)])
     assert not _seen_firmly_elsewhere(laptop, keyboard, [keyboard, group("Laptop", (6.00, 0.75, 0.43), 0.99)])
     assert not _seen_firmly_elsewhere(laptop, keyboard, [keyboard, group("Laptop", (6.38, 0.50, 0.41), 0.40, 0.50)])
+
+
+def test_a_place_seen_on_few_days_excuses_only_its_own_spot():
+    """The clock is kept on the bookshelf; memory saw it on the coffee table on two days, enough for a
+    small place there. A clock left 40 cm from that place was excused as 'in a region of its places'
+    and went unflagged; now a region seen on fewer than MIN_REGION_DAYS days excuses the place's spot
+    only, and a region seen on enough days excuses anywhere in it."""
+    from reasoner.placement import PlacementProbability
+    from reasoner.placement.misplaced import MIN_REGION_DAYS, usual_in_region
+
+    model = PlacementProbability(np.array([0.97, 0.03]), [[7.85, 3.9, 1.4], [6.08, 2.02, 0.53]],
+                                 [np.diag([0.01, 0.02, 0.001]), np.diag([0.004, 0.004, 0.0004])])
+    at_place, beside = np.array([6.1, 2.05, 0.53]), np.array([5.73, 2.24, 0.53])
+    assert usual_in_region(model, at_place, True, 2)
+    assert not usual_in_region(model, beside, True, 2)
+    assert usual_in_region(model, beside, True, MIN_REGION_DAYS)
+    assert usual_in_region(model, beside, False, MIN_REGION_DAYS)
+    assert not usual_in_region(model, at_place, False, 2)

@@ -23,8 +23,14 @@ GeometryMap = Mapping[str, tuple[str, Sequence[float]]]
 #: How far above its resting height (m) an object is let go of.
 DROP = 0.008
 #: How far in from the region's front edge (m, at most half its depth) an object is preferably put:
-#: the front is nearest the robot, and easiest to reach.
+#: the front is nearest the robot, and easiest to reach. (Measured from the centre instead, a bottle went
+#: 0.8 m out onto the dining table beyond a cup, short of the arm's reach, and knocked the cup off.)
 FRONT = 0.12
+
+
+#: Deeper into a region counts this many times a step sideways, when looking for the free pose nearest
+#: the front: a bottle put straight behind a cup at the front of the table was set down over the cup.
+DEPTH_WEIGHT = 2.0
 
 
 def geometry_of(env: HomeEnv, object_id: str, geometry: GeometryMap | None = None) -> tuple[str, tuple[float, ...]]:
@@ -68,7 +74,7 @@ def free_place_pose(env: HomeEnv, region_id: str, item: str, geometry: GeometryM
         other = _footprint_geometry(*geometry_of(env, o.id, geometry))
         obstacles.append(Obstacle.placed(float(p[0]), float(p[1]), object_yaw(env, o.id), other, o.id))
     surface = Surface((r.center[0], r.center[1]), r.yaw, (r.half_extents[0], r.half_extents[1]), r.floor_z)
-    front = np.asarray(r.to_world(0.0, -min(0.5 * r.half_extents[1], FRONT), 0.0)[:2])
+    front = np.asarray(r.to_world(0.0, -r.half_extents[1] + min(r.half_extents[1], FRONT), 0.0)[:2])
     footprint = _footprint_geometry(shape, size, turnable)
     # The long side along the region's long axis wherever that fits; turned across only where not.
     along = r.yaw if (r.half_extents[0] >= r.half_extents[1]) != into else r.yaw + math.pi / 2
@@ -76,7 +82,8 @@ def free_place_pose(env: HomeEnv, region_id: str, item: str, geometry: GeometryM
     for centres, yaw in free_poses(surface, footprint, obstacles):
         if not len(centres):
             continue
-        dist = np.hypot(*(centres - front).T)
+        local = surface.to_local(centres) - surface.to_local(front[None, :])
+        dist = np.hypot(local[:, 0], DEPTH_WEIGHT * local[:, 1])
         i = int(np.argmin(dist))
         aligned = footprint.round or abs(math.remainder(yaw - along, math.pi)) < 1e-6
         pose = Pose(float(centres[i, 0]), float(centres[i, 1]), r.floor_z + footprint.size[2] / 2,

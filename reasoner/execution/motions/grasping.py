@@ -302,7 +302,7 @@ def set_down_from_above(env: HomeEnv, target: Sequence[float], closing: float, o
         # the target is out of reach at that height (too near the shoulder), as far towards it as reaches.
         for share in LEVEL_SHARES:
             point = site + share * (np.array([above[0], above[1], site[2]]) - site)
-            if reach(env, point, 0.6 * share, roll=roll) < math.inf:
+            if reach(env, point, 0.6 * share) < math.inf:  # the hand not turned yet: clear of walls beside
                 break
     if reach(env, above, 0.9, roll=roll) == math.inf:
         return False

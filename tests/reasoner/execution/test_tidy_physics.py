@@ -241,11 +241,21 @@ def test_a_door_to_end_shut_is_shut_when_nothing_can_be_tidied(tmp_path) -> None
         env.close()
 
 
-def test_a_stance_the_item_could_not_be_brought_onto_the_tray_from_is_tried_last(tmp_path) -> None:
-    """A backpack on a crowded desk (as a random multi-object episode of tidy_all left it): from the
-    stance in front of it the arm takes it up but cannot bring it down onto the tray, and sets it back.
-    The next attempt goes from another stance, as after a missed grasp (from the same one, all three
-    attempts failed alike in that episode), and the backpack is tidied."""
+def test_a_stance_the_item_could_not_be_brought_onto_the_tray_from_is_tried_last(tmp_path, monkeypatch) -> None:
+    """A backpack on a crowded desk (as a random multi-object episode of tidy_all left it): the arm takes
+    it up from the stance in front of it but cannot bring it onto the tray (there the forearm came down
+    on the desk; here the first try is made to fail the same way), and sets it back. The next attempt
+    goes from another stance, as after a missed grasp (from the same one, all three attempts failed
+    alike in that episode), and the backpack is tidied."""
+    from reasoner.execution.handling import Hand
+
+    real = Hand.onto_tray
+    tries: list[int] = []
+
+    def onto_tray(self, item, *args):
+        tries.append(1)
+        return False if len(tries) == 1 else real(self, item, *args)
+    monkeypatch.setattr(Hand, "onto_tray", onto_tray)
     env = _env({})
     try:
         env.place({"apple_1": ((7.881, 1.728, 0.78), 2.4771), "potted_plant_1": ((7.643, 1.875, 0.89), -2.6035),

@@ -36,6 +36,8 @@ STANDOFF_LEAST = 0.12
 #: Back at least this far (m), the robot may also stand off shifted sideways by one of these (m).
 STANDOFF_NEAR = 0.22
 STANDOFF_SIDES = (0.15, 0.3)
+#: How far (m) each finger comes in beside an item taken off the tray (from above).
+TRAY_TAKE_CLEARANCE = 0.012
 #: A wrist this far (m) below the lowest shoulder, in a cabinet level, is reached with the elbow low.
 LOW_SHELF = 0.25
 #: How near (m) its target the hand must get an item to let go of it: farther than a grasp may be
@@ -92,11 +94,18 @@ class Hand:
             # Round, any way across will do: across the arm's plane, so the fingers leave along it
             # clear of the object's sides (pointing down in a shelf, the hand may have no room to rise).
             closing = yaw + grasp.across
+            x, y, base_yaw = env.base_pose()
+            on_tray = math.hypot(at[0] - x, at[1] - y) < robot_model.BASE_RADIUS
             if shape != "box":  # on the tray, as it was set down there (``_tray_target``)
-                x, y, base_yaw = env.base_pose()
-                on_tray = math.hypot(at[0] - x, at[1] - y) < robot_model.BASE_RADIUS
                 closing = base_yaw if on_tray else kinematics.heading_to(env.base_pose(), at) + math.pi / 2
-            return grasping.pinch_at(env, item, at, h, grasp.opening, grasp.close, closing)
+            opening = grasp.opening
+            if on_tray:
+                # Where the robot set it down itself, the fingers need not come in as wide as for an
+                # object only seen: narrower, the one nearest the torso keeps clear of it (a potted plant
+                # that fills the tray's depth: the rear finger came down on the torso column).
+                opening = min(opening, max(grasp.width / 2 + TRAY_TAKE_CLEARANCE - robot_model.FINGER_INNER,
+                                           grasp.close + 0.005))
+            return grasping.pinch_at(env, item, at, h, opening, grasp.close, closing)
         heading = kinematics.heading_to(env.base_pose(), at)
         offset, width = grasps.side_fit(shape, size, grasp.hold, grasps.extent_along(shape, size, heading - yaw),
                                         grasps.extent_along(shape, size, heading + math.pi / 2 - yaw))

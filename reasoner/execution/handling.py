@@ -68,10 +68,9 @@ class Hand:
         desk with a bookshelf behind the base, 12 cm straight back left the elbow over the desk's edge:
         lowering a banana to the tray, the forearm came down on the desk top."""
         straight = [(float(b), 0.0) for b in np.linspace(STANDOFF, STANDOFF_LEAST, 7)]
-        near = [b for b, _ in straight if b >= STANDOFF_NEAR - 1e-9]
-        shifted = [(b, side * sign) for b in near for side in STANDOFF_SIDES for sign in (1.0, -1.0)]
         first = [c for c in straight if c[0] >= STANDOFF_NEAR - 1e-9]
-        for back, side in first + shifted + [c for c in straight if c not in first]:
+        shifted = [(b, side * sign) for b, _ in first for side in STANDOFF_SIDES for sign in (1.0, -1.0)]
+        for back, side in first + shifted + straight[len(first):]:
             pose = kinematics.base_point(work, -back, side, 0.0)[:2] + (work[2],)
             way = kinematics.base_point(work, -back / 2, side / 2, 0.0)
             if base.free_at(self.env, pose[0], pose[1]) and base.free_at(self.env, way[0], way[1]):
